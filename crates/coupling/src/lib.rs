@@ -1,0 +1,1 @@
+//! coupling: placeholder until the coupling issue lands.

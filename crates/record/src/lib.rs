@@ -1,0 +1,18 @@
+//! Outputs shared by every solver: verification reports in the JSON format of DESIGN.md,
+//! time histories in HDF5 (and CSV), ParaView snapshot series (VTU pieces in a PVD
+//! collection), and progress bars for long runs.
+//!
+//! Solvers never write files themselves; they hand arrays to this crate, so that file
+//! formats live in one place and every output is written incrementally (an interrupted run
+//! leaves valid files up to its last completed output step).
+
+pub mod error;
+pub mod history;
+pub mod progress;
+pub mod verify;
+pub mod vtk;
+
+pub use error::RecordError;
+pub use history::{read_history, Channel, History, HistoryWriter};
+pub use verify::{Case, Report};
+pub use vtk::{write_vtu, CellKind, Field, Piece, PvdSeries};

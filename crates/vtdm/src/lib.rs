@@ -1,0 +1,1 @@
+//! vtdm: placeholder until its issue lands.

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# scripts/verify.sh SUITE [ARGS...]: runs a verification suite and writes target/verify/SUITE.json
+# (format in DESIGN.md). SUITE is one of: fdm, dem, vtdm, all.
+# Exit status is non-zero when any case is outside its tolerance.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/deps.sh
+suite=${1:-all}
+shift || true
+mkdir -p target/verify
+run_suite() {
+  case "$1" in
+    fdm)  cargo run --release -q -p fdm-server -- verify --out target/verify/fdm.json "${@:2}" ;;
+    dem)  cargo run --release -q -p dem-server -- verify --out target/verify/dem.json "${@:2}" ;;
+    vtdm) cargo run --release -q -p vtdm -- verify --out target/verify/vtdm.json "${@:2}" ;;
+    *) echo "unknown suite '$1' (known: fdm, dem, vtdm, all)" >&2; exit 2 ;;
+  esac
+}
+if [ "$suite" = all ]; then
+  status=0
+  for s in fdm dem vtdm; do run_suite "$s" "$@" || status=1; done
+  exit $status
+fi
+run_suite "$suite" "$@"
