@@ -8,6 +8,7 @@
 
 pub mod error;
 pub mod history;
+pub mod plot;
 pub mod progress;
 pub mod verify;
 pub mod vtk;
