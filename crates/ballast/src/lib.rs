@@ -1,0 +1,1 @@
+//! ballast: placeholder until the ballast issue lands.
