@@ -199,9 +199,14 @@ pub enum Message {
     CheckpointRequest(Checkpoint),
     CheckpointAck(Checkpoint),
     /// The run is over after `step` steps; the DEM client answers with its own `Finish`.
-    Finish { step: u64 },
+    Finish {
+        step: u64,
+    },
     /// The sender gives up at `step`; `reason` is printed by the receiver.
-    Abort { step: u64, reason: String },
+    Abort {
+        step: u64,
+        reason: String,
+    },
 }
 
 impl Message {
