@@ -10,6 +10,7 @@ pub mod error;
 pub mod history;
 pub mod plot;
 pub mod progress;
+pub mod signal;
 pub mod verify;
 pub mod vtk;
 
