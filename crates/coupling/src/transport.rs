@@ -1,0 +1,279 @@
+//! Transports: how frames move between the two participants. The participant code is the same
+//! over each; both carry encoded `proto` frames, so the in-memory channel exercises the same
+//! codec, caps and finiteness checks as TCP, and the two give bit-identical runs.
+
+use crate::TransportError;
+use proto::{decode_payload, encode, Decoder, Header, Message, HEADER_LEN};
+use std::net::{IpAddr, SocketAddr};
+use std::sync::mpsc;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+/// Default receive timeout: long enough for a slow step of a large model on a loaded machine,
+/// short enough that a dead peer is noticed in under a minute.
+pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(30);
+/// Payload cap until the peer's hello has been accepted: a hello is under 200 KiB even with
+/// three maximal strings, so an unauthenticated peer cannot make us allocate more.
+pub const PRE_AUTH_MAX_PAYLOAD: u32 = 256 << 10;
+
+/// A bidirectional, ordered, reliable frame channel.
+pub trait Transport {
+    fn send(&mut self, msg: &Message) -> Result<(), TransportError>;
+    /// Blocks for the next message, at most the transport's timeout.
+    fn recv(&mut self) -> Result<Message, TransportError>;
+    /// Sets the payload cap for received frames (lowered before the handshake).
+    fn set_max_payload(&mut self, max: u32);
+}
+
+impl<T: Transport + ?Sized> Transport for &mut T {
+    fn send(&mut self, msg: &Message) -> Result<(), TransportError> {
+        (**self).send(msg)
+    }
+    fn recv(&mut self) -> Result<Message, TransportError> {
+        (**self).recv()
+    }
+    fn set_max_payload(&mut self, max: u32) {
+        (**self).set_max_payload(max)
+    }
+}
+
+/// One end of an in-memory channel carrying encoded frames (for running both sides in one
+/// process: the in-process half of `tcp_equals_in_process`).
+pub struct MemTransport {
+    tx: mpsc::Sender<Vec<u8>>,
+    rx: mpsc::Receiver<Vec<u8>>,
+    timeout: Duration,
+    decoder: Decoder,
+}
+
+/// Two connected in-memory ends with the given receive timeout.
+pub fn mem_pair(timeout: Duration) -> (MemTransport, MemTransport) {
+    let (tx_a, rx_b) = mpsc::channel();
+    let (tx_b, rx_a) = mpsc::channel();
+    let mk = |tx, rx| MemTransport {
+        tx,
+        rx,
+        timeout,
+        decoder: Decoder::default(),
+    };
+    (mk(tx_a, rx_a), mk(tx_b, rx_b))
+}
+
+impl Transport for MemTransport {
+    fn send(&mut self, msg: &Message) -> Result<(), TransportError> {
+        let mut frame = Vec::new();
+        encode(msg, &mut frame)?;
+        self.tx.send(frame).map_err(|_| TransportError::Closed)
+    }
+    fn recv(&mut self) -> Result<Message, TransportError> {
+        let frame = self.rx.recv_timeout(self.timeout).map_err(|e| match e {
+            mpsc::RecvTimeoutError::Timeout => TransportError::Timeout(self.timeout),
+            mpsc::RecvTimeoutError::Disconnected => TransportError::Closed,
+        })?;
+        match self.decoder.decode_slice(&frame)? {
+            Some((m, used)) if used == frame.len() => Ok(m),
+            _ => Err(TransportError::Setup(
+                "in-memory frame is not exactly one frame".into(),
+            )),
+        }
+    }
+    fn set_max_payload(&mut self, max: u32) {
+        self.decoder.max_payload = max;
+    }
+}
+
+/// TCP settings.
+#[derive(Debug, Clone)]
+pub struct TcpOptions {
+    /// Receive timeout for every frame; also bounds each send.
+    pub timeout: Duration,
+    /// How long the client retries connecting (the server may still be starting) and the
+    /// server waits for a client that presents the token.
+    pub connect_timeout: Duration,
+    /// Payload cap after the handshake.
+    pub max_payload: u32,
+    /// Allow binding a non-loopback address (DESIGN.md: loopback unless told otherwise).
+    pub allow_remote: bool,
+}
+
+impl Default for TcpOptions {
+    fn default() -> Self {
+        TcpOptions {
+            timeout: DEFAULT_TIMEOUT,
+            connect_timeout: DEFAULT_TIMEOUT,
+            max_payload: proto::DEFAULT_MAX_PAYLOAD,
+            allow_remote: false,
+        }
+    }
+}
+
+fn runtime() -> Result<Arc<tokio::runtime::Runtime>, TransportError> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_io()
+        .enable_time()
+        .build()
+        .map(Arc::new)
+        .map_err(TransportError::Io)
+}
+
+/// The FDM side's listening socket.
+pub struct TcpServer {
+    rt: Arc<tokio::runtime::Runtime>,
+    listener: tokio::net::TcpListener,
+    opts: TcpOptions,
+}
+
+impl TcpServer {
+    /// Binds `addr` (port 0 for an ephemeral port). A non-loopback address is refused unless
+    /// `opts.allow_remote`.
+    pub fn bind(addr: SocketAddr, opts: TcpOptions) -> Result<TcpServer, TransportError> {
+        if !addr.ip().is_loopback() && !opts.allow_remote {
+            return Err(TransportError::Setup(format!(
+                "refusing to listen on {addr}: not a loopback address; the coupling binds to \
+                 127.0.0.1 unless remote peers are allowed explicitly"
+            )));
+        }
+        let rt = runtime()?;
+        let listener = rt
+            .block_on(tokio::net::TcpListener::bind(addr))
+            .map_err(|e| TransportError::Setup(format!("cannot listen on {addr}: {e}")))?;
+        Ok(TcpServer { rt, listener, opts })
+    }
+
+    pub fn local_addr(&self) -> Result<SocketAddr, TransportError> {
+        Ok(self.listener.local_addr()?)
+    }
+
+    pub fn options(&self) -> &TcpOptions {
+        &self.opts
+    }
+
+    /// Waits until `deadline` for the next connection.
+    pub fn accept_until(&self, deadline: Instant) -> Result<TcpTransport, TransportError> {
+        let wait = deadline.saturating_duration_since(Instant::now());
+        let r = self
+            .rt
+            .block_on(async { tokio::time::timeout(wait, self.listener.accept()).await });
+        let (stream, _peer) =
+            r.map_err(|_| TransportError::Timeout(self.opts.connect_timeout))??;
+        TcpTransport::new(self.rt.clone(), stream, &self.opts)
+    }
+}
+
+/// One end of a TCP connection.
+pub struct TcpTransport {
+    rt: Arc<tokio::runtime::Runtime>,
+    stream: tokio::net::TcpStream,
+    timeout: Duration,
+    decoder: Decoder,
+    max_payload: u32,
+    wbuf: Vec<u8>,
+    rbuf: Vec<u8>,
+}
+
+impl TcpTransport {
+    fn new(
+        rt: Arc<tokio::runtime::Runtime>,
+        stream: tokio::net::TcpStream,
+        opts: &TcpOptions,
+    ) -> Result<TcpTransport, TransportError> {
+        stream.set_nodelay(true)?;
+        Ok(TcpTransport {
+            rt,
+            stream,
+            timeout: opts.timeout,
+            decoder: Decoder::new(opts.max_payload),
+            max_payload: opts.max_payload,
+            wbuf: Vec::with_capacity(1 << 14),
+            rbuf: Vec::with_capacity(1 << 14),
+        })
+    }
+
+    /// Connects to the FDM server, retrying refused connections until `opts.connect_timeout`
+    /// (the launcher starts both sides at once).
+    pub fn connect(addr: SocketAddr, opts: &TcpOptions) -> Result<TcpTransport, TransportError> {
+        if !addr.ip().is_loopback() && !opts.allow_remote {
+            return Err(TransportError::Setup(format!(
+                "refusing to connect to {addr}: not a loopback address and remote peers are not allowed"
+            )));
+        }
+        let rt = runtime()?;
+        let deadline = Instant::now() + opts.connect_timeout;
+        let stream = rt.block_on(async {
+            loop {
+                let left = deadline.saturating_duration_since(Instant::now());
+                match tokio::time::timeout(left, tokio::net::TcpStream::connect(addr)).await {
+                    Ok(Ok(s)) => return Ok(s),
+                    Ok(Err(e)) if Instant::now() + Duration::from_millis(50) < deadline => {
+                        let _ = e;
+                        tokio::time::sleep(Duration::from_millis(50)).await;
+                    }
+                    Ok(Err(e)) => {
+                        return Err(TransportError::Setup(format!(
+                            "cannot connect to {addr} within {:?}: {e}",
+                            opts.connect_timeout
+                        )))
+                    }
+                    Err(_) => return Err(TransportError::Timeout(opts.connect_timeout)),
+                }
+            }
+        })?;
+        TcpTransport::new(rt, stream, opts)
+    }
+
+    pub fn peer_ip(&self) -> Option<IpAddr> {
+        self.stream.peer_addr().ok().map(|a| a.ip())
+    }
+
+    /// The payload cap given in the options (restored by the participant after the handshake).
+    pub fn configured_max_payload(&self) -> u32 {
+        self.max_payload
+    }
+}
+
+fn eof_is_closed(e: std::io::Error) -> TransportError {
+    match e.kind() {
+        std::io::ErrorKind::UnexpectedEof
+        | std::io::ErrorKind::ConnectionReset
+        | std::io::ErrorKind::ConnectionAborted
+        | std::io::ErrorKind::BrokenPipe => TransportError::Closed,
+        _ => TransportError::Io(e),
+    }
+}
+
+impl Transport for TcpTransport {
+    fn send(&mut self, msg: &Message) -> Result<(), TransportError> {
+        self.wbuf.clear();
+        encode(msg, &mut self.wbuf)?;
+        let (stream, buf, timeout) = (&mut self.stream, &self.wbuf, self.timeout);
+        self.rt
+            .block_on(async { tokio::time::timeout(timeout, stream.write_all(buf)).await })
+            .map_err(|_| TransportError::Timeout(timeout))?
+            .map_err(eof_is_closed)
+    }
+
+    fn recv(&mut self) -> Result<Message, TransportError> {
+        let (stream, rbuf, timeout, dec) =
+            (&mut self.stream, &mut self.rbuf, self.timeout, self.decoder);
+        self.rt.block_on(async {
+            let work = async {
+                let mut hb = [0u8; HEADER_LEN];
+                stream.read_exact(&mut hb).await.map_err(eof_is_closed)?;
+                // the header is checked (magic, version, kind, cap) before the payload is read
+                let h = Header::parse(&hb, dec.max_payload)?;
+                rbuf.resize(h.payload_len as usize, 0);
+                stream.read_exact(rbuf).await.map_err(eof_is_closed)?;
+                Ok(decode_payload(h.kind, rbuf)?)
+            };
+            match tokio::time::timeout(timeout, work).await {
+                Ok(r) => r,
+                Err(_) => Err(TransportError::Timeout(timeout)),
+            }
+        })
+    }
+
+    fn set_max_payload(&mut self, max: u32) {
+        self.decoder.max_payload = max;
+    }
+}
