@@ -90,10 +90,10 @@ impl FdmSide for WinklerBed {
     fn advance(&mut self) -> Result<(), SideError> {
         for i in 0..self.n {
             let r = self.rest(i);
-            for c in 0..2 {
+            for (c, &rc) in r.iter().enumerate() {
                 let s = &mut self.state;
-                let a = (s.f[i][c] - self.k * (s.x[i][c] - r[c]) - self.damping * s.v[i][c])
-                    / self.mass;
+                let a =
+                    (s.f[i][c] - self.k * (s.x[i][c] - rc) - self.damping * s.v[i][c]) / self.mass;
                 s.v[i][c] += self.dt * a;
                 s.x[i][c] += self.dt * s.v[i][c];
             }
@@ -245,8 +245,8 @@ impl DemSide for RigidBlock {
                 force: [-fn_ * nrm[0], -fn_ * nrm[1]],
             });
         }
-        for c in 0..2 {
-            self.state.vel[c] += self.dt * force[c] / self.mass;
+        for (c, &fc) in force.iter().enumerate() {
+            self.state.vel[c] += self.dt * fc / self.mass;
             self.state.pos[c] += self.dt * self.state.vel[c];
         }
         if !(self.state.pos[1].is_finite() && self.state.vel[1].is_finite()) {
