@@ -1,1 +1,200 @@
-fn main() { eprintln!("not built yet"); std::process::exit(2) }
+//! dem-server: the DEM side of a run. Standalone: `run SCENARIO.toml`, `verify --out PATH`,
+//! `bench --bed BED.xyr.gz`. The coupling client mode comes with the coupling issue.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+mod run;
+
+#[derive(Parser)]
+#[command(
+    name = "dem-server",
+    about = "2D discrete element solver (PFC2D mechanics)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Runs a scenario file (TOML), writing histories (HDF5) and snapshots (VTU/PVD).
+    Run {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Number of threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Runs the verification suite and writes the DESIGN.md JSON report.
+    Verify {
+        /// Output JSON path.
+        #[arg(long, default_value = "target/verify/dem.json")]
+        out: PathBuf,
+        /// Skip the peer-benchmark energy check (needs the shared bed file).
+        #[arg(long)]
+        no_bed: bool,
+        /// Bed used for the energy check.
+        #[arg(long, default_value = "../shared/bench/beds/bed10k.xyr.gz")]
+        bed: PathBuf,
+    },
+    /// Times the peer benchmark (shared/bench/README.md) on a bed.
+    Bench {
+        /// Bed file (LAMMPS text dump, optionally gzipped).
+        #[arg(long)]
+        bed: PathBuf,
+        /// Steps (default 20,000 for beds up to 20k disks, else 5,000).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Thread counts to time, comma separated.
+        #[arg(long, default_value = "1,2")]
+        threads: String,
+    },
+}
+
+/// Reads a bed, gunzipping when the name ends in .gz.
+fn read_bed(path: &Path) -> Result<dem::bench::Bed> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading bed {}", path.display()))?;
+    let text = if path.extension().is_some_and(|e| e == "gz") {
+        let mut s = String::new();
+        flate2::read::GzDecoder::new(&bytes[..])
+            .read_to_string(&mut s)
+            .with_context(|| format!("gunzipping {}", path.display()))?;
+        s
+    } else {
+        String::from_utf8(bytes).with_context(|| format!("{} is not text", path.display()))?
+    };
+    Ok(dem::bench::parse_bed(&text, &path.display().to_string())?)
+}
+
+/// Kinetic energy at step 5,000 of the 10k bed (shared/bench/README.md: LAMMPS 0.02281 J).
+fn bench_ke_case(bed: &Path) -> Result<dem::verify::CaseResult> {
+    let b = read_bed(bed)?;
+    let r = dem::bench::run_bench(&b, 5000, 5000)?;
+    Ok(dem::verify::CaseResult {
+        name: "bench_bed10k_ke_step5000".into(),
+        value: r.ke.unwrap_or(f64::NAN),
+        reference: 0.02281,
+        tolerance: 0.02,
+        unit: "J".into(),
+        source: "peer codes on the same bed and law: LAMMPS 0.02281 J, LIGGGHTS and Yade 0.02288 J"
+            .into(),
+        absolute: false,
+    })
+}
+
+fn to_case(c: &dem::verify::CaseResult) -> record::Case {
+    if c.absolute {
+        record::Case::absolute(
+            &c.name,
+            c.value,
+            c.reference,
+            c.tolerance,
+            &c.unit,
+            &c.source,
+        )
+    } else {
+        record::Case::relative(
+            &c.name,
+            c.value,
+            c.reference,
+            c.tolerance,
+            &c.unit,
+            &c.source,
+        )
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let code = match real_main(cli) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            // exit codes: 2 input error, 3 I/O, 4 non-finite state, 1 other
+            match e.downcast_ref::<dem::DemError>() {
+                Some(dem::DemError::NonFinite { .. }) => 4,
+                Some(dem::DemError::Io { .. }) => 3,
+                Some(_) => 2,
+                None => 1,
+            }
+        }
+    };
+    std::process::exit(code);
+}
+
+fn real_main(cli: Cli) -> Result<i32> {
+    match cli.cmd {
+        Cmd::Run { scenario, threads } => {
+            if let Some(t) = threads {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global()?;
+            }
+            run::run(&scenario)?;
+            Ok(0)
+        }
+        Cmd::Verify { out, no_bed, bed } => {
+            let mut rep = record::Report::new("dem");
+            for c in dem::verify::all()? {
+                rep.push(to_case(&c));
+            }
+            if !no_bed {
+                let bed = if bed.exists() {
+                    bed
+                } else {
+                    PathBuf::from("/work/shared/bench/beds/bed10k.xyr.gz")
+                };
+                rep.push(to_case(&bench_ke_case(&bed)?));
+            }
+            rep.write_json(&out)?;
+            println!("{}", rep.table());
+            Ok(if rep.all_pass() { 0 } else { 1 })
+        }
+        Cmd::Bench {
+            bed,
+            steps,
+            threads,
+        } => {
+            let b = read_bed(&bed)?;
+            let steps = steps.unwrap_or(if b.disks.len() <= 20_000 {
+                20_000
+            } else {
+                5_000
+            });
+            let ke_step = 5000.min(steps);
+            let mut base = None;
+            for t in threads.split(',') {
+                let t: usize = t
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("--threads: '{t}' is not a count"))?;
+                if t == 0 {
+                    bail!("--threads: 0 is not a thread count");
+                }
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+                let r = pool.install(|| dem::bench::run_bench(&b, steps, ke_step))?;
+                let rate = r.rate();
+                let speedup = base.map(|b: f64| rate / b).unwrap_or(1.0);
+                base.get_or_insert(rate);
+                println!(
+                    "bench {} disks={} steps={} threads={} wall={:.3}s particle-steps/s={:.3}M speedup={:.2} KE(step {})={:.5} J contacts={}",
+                    bed.display(),
+                    r.n,
+                    r.steps,
+                    t,
+                    r.seconds,
+                    rate / 1e6,
+                    speedup,
+                    ke_step,
+                    r.ke.unwrap_or(f64::NAN),
+                    r.contacts
+                );
+                eprint!("{}", r.timers.report());
+            }
+            Ok(0)
+        }
+    }
+}

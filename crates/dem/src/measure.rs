@@ -1,0 +1,96 @@
+//! Measurement circles (PFC's "measurement spheres" in 2D): porosity and average stress
+//! in a circle of radius R.
+//!
+//! Porosity n = 1 - (area of the disks inside the circle) / (pi R^2), with each disk's
+//! exact lens-shaped intersection with the circle. Stress (compression positive):
+//! sigma_ab = (1 / (pi R^2 t)) sum_c F_a l_b over disk-disk contacts whose contact point lies
+//! in the circle, F the force on j and l = x_j - x_i the branch vector (the Love-Weber
+//! average of the contact dipoles).
+
+use crate::world::DemWorld;
+
+/// A measurement circle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Circle {
+    /// Centre (m).
+    pub centre: [f64; 2],
+    /// Radius (m).
+    pub radius: f64,
+    /// Thickness used for the stress (m).
+    pub thickness: f64,
+}
+
+/// Area of the intersection of two circles (radii r1, r2, centre distance d).
+pub fn lens_area(r1: f64, r2: f64, d: f64) -> f64 {
+    use std::f64::consts::PI;
+    if d >= r1 + r2 {
+        return 0.0;
+    }
+    if d <= (r1 - r2).abs() {
+        let r = r1.min(r2);
+        return PI * r * r;
+    }
+    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2))
+        .clamp(-1.0, 1.0)
+        .acos();
+    r1 * r1 * (a1 - a1.sin() * a1.cos()) + r2 * r2 * (a2 - a2.sin() * a2.cos())
+}
+
+impl Circle {
+    /// Porosity in the circle.
+    pub fn porosity(&self, w: &DemWorld) -> f64 {
+        let a: f64 = (0..w.disks.len())
+            .map(|k| {
+                let p = w.disks.pos[k];
+                let d = ((p[0] - self.centre[0]).powi(2) + (p[1] - self.centre[1]).powi(2)).sqrt();
+                lens_area(self.radius, w.disks.radius[k], d)
+            })
+            .sum();
+        1.0 - a / (std::f64::consts::PI * self.radius * self.radius)
+    }
+
+    /// Average stress [sxx, syy, sxy] (Pa, compression positive).
+    pub fn stress(&self, w: &DemWorld) -> [f64; 3] {
+        let mut s = [0.0; 3];
+        for c in &w.contacts.disk {
+            if c.f == [0.0; 2] {
+                continue;
+            }
+            let (pi, pj) = (w.disks.pos[c.i as usize], w.disks.pos[c.j as usize]);
+            let ri = w.disks.radius[c.i as usize];
+            let l = [pj[0] - pi[0], pj[1] - pi[1]];
+            let dist = (l[0] * l[0] + l[1] * l[1]).sqrt();
+            let cp = [pi[0] + l[0] / dist * ri, pi[1] + l[1] / dist * ri];
+            if (cp[0] - self.centre[0]).powi(2) + (cp[1] - self.centre[1]).powi(2)
+                > self.radius * self.radius
+            {
+                continue;
+            }
+            s[0] += c.f[0] * l[0];
+            s[1] += c.f[1] * l[1];
+            s[2] += 0.5 * (c.f[0] * l[1] + c.f[1] * l[0]);
+        }
+        let v = std::f64::consts::PI * self.radius * self.radius * self.thickness;
+        [s[0] / v, s[1] / v, s[2] / v]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    #[test]
+    fn lens_limits() {
+        assert_eq!(lens_area(1.0, 1.0, 2.5), 0.0);
+        assert_relative_eq!(lens_area(1.0, 0.5, 0.1), std::f64::consts::PI * 0.25);
+        // two unit circles at distance 1: 2 pi / 3 - sqrt(3) / 2
+        assert_relative_eq!(
+            lens_area(1.0, 1.0, 1.0),
+            2.0 * std::f64::consts::PI / 3.0 - 3f64.sqrt() / 2.0,
+            max_relative = 1e-12
+        );
+    }
+}

@@ -1,0 +1,884 @@
+//! The time step: `broad_phase -> geometry -> laws -> bonds -> loads -> integrate`.
+//!
+//! The pipeline owns only working memory (cell lists, the per-body gather lists, timers);
+//! all state lives in [`DemWorld`]. Forces are computed per contact and per bond into their
+//! own slots (in parallel), then each body sums its slots in a fixed order (in parallel over
+//! bodies): no atomics, and the result does not depend on the number of threads.
+
+use crate::law::{self, Kin, BROKEN_BIT};
+use crate::loads::MovingLoad;
+use crate::world::{BondKind, DemWorld, DiskContact, WallContact, WallMotion, NONE};
+use crate::DemError;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The named stages of a step, in the order of the physics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// Verlet-list rebuild with cell lists when a disk moved more than half the skin.
+    BroadPhase,
+    /// Disk positions from body positions, displacement check.
+    Geometry,
+    /// Contact forces (linear + slip, contact bonds).
+    Laws,
+    /// Parallel bonds.
+    Bonds,
+    /// Moving wheel loads and point loads.
+    Loads,
+    /// Force gather per body, damping, central-difference update, walls.
+    Integrate,
+}
+
+impl Stage {
+    /// All stages in order.
+    pub const ALL: [Stage; 6] = [
+        Stage::BroadPhase,
+        Stage::Geometry,
+        Stage::Laws,
+        Stage::Bonds,
+        Stage::Loads,
+        Stage::Integrate,
+    ];
+    /// Name used in logs and benchmarks.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::BroadPhase => "broad_phase",
+            Stage::Geometry => "geometry",
+            Stage::Laws => "laws",
+            Stage::Bonds => "bonds",
+            Stage::Loads => "loads",
+            Stage::Integrate => "integrate",
+        }
+    }
+}
+
+/// Accumulated wall-clock seconds per stage.
+#[derive(Debug, Clone, Default)]
+pub struct Timers {
+    /// Seconds per stage, indexed like [`Stage::ALL`].
+    pub seconds: [f64; 6],
+    /// Number of neighbour-list rebuilds.
+    pub rebuilds: u64,
+}
+
+impl Timers {
+    fn add(&mut self, s: Stage, t0: Instant) -> Instant {
+        let now = Instant::now();
+        self.seconds[Stage::ALL.iter().position(|&x| x == s).unwrap_or(0)] +=
+            (now - t0).as_secs_f64();
+        now
+    }
+    /// One line per stage: "name seconds".
+    pub fn report(&self) -> String {
+        let total: f64 = self.seconds.iter().sum();
+        let mut s = String::new();
+        for (k, st) in Stage::ALL.iter().enumerate() {
+            s.push_str(&format!(
+                "{:>12} {:9.3} s {:5.1} %\n",
+                st.name(),
+                self.seconds[k],
+                100.0 * self.seconds[k] / total.max(1e-300)
+            ));
+        }
+        s.push_str(&format!("{:>12} {}\n", "rebuilds", self.rebuilds));
+        s
+    }
+}
+
+/// Parameters of a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepParams {
+    /// Time step (s).
+    pub dt: f64,
+    /// Gravity (m/s2), e.g. [0, -9.81].
+    pub gravity: [f64; 2],
+    /// PFC local damping coefficient alpha (0 = off; 0.7 PFC default for static problems).
+    pub local_damping: f64,
+    /// Verlet skin (m): pairs closer than r_i + r_j + skin are kept in the list.
+    pub skin: f64,
+    /// Coulomb limit on the total normal force (LAMMPS) instead of the elastic part (PFC).
+    pub coulomb_on_total: bool,
+    /// Smallest number of items handed to one rayon task.
+    pub min_chunk: usize,
+}
+
+impl Default for StepParams {
+    fn default() -> Self {
+        StepParams {
+            dt: 1e-6,
+            gravity: [0.0, -9.81],
+            local_damping: 0.0,
+            skin: 1e-3,
+            coulomb_on_total: false,
+            min_chunk: 2048,
+        }
+    }
+}
+
+/// Working memory of the step.
+#[derive(Debug, Clone, Default)]
+pub struct DemPipeline {
+    /// Stage timers.
+    pub timers: Timers,
+    /// Moving loads applied in the loads stage.
+    pub moving_loads: Vec<MovingLoad>,
+    ref_disk: Vec<[f64; 2]>,
+    ref_wall: Vec<[[f64; 2]; 2]>,
+    max_disp: f64,
+    // per-body gather lists: (contact index << 1 | side)
+    dd_start: Vec<u32>,
+    dd_list: Vec<u32>,
+    dw_start: Vec<u32>,
+    dw_list: Vec<u32>,
+    bd_start: Vec<u32>,
+    bd_list: Vec<u32>,
+    loads: Vec<[f64; 2]>,
+    cells: Vec<u32>,
+    cell_start: Vec<u32>,
+    scratch_pairs: Vec<DiskContact>,
+}
+
+impl DemPipeline {
+    /// A pipeline with empty scratch.
+    pub fn new() -> DemPipeline {
+        DemPipeline::default()
+    }
+
+    /// Advances the world by one step of `params.dt`.
+    pub fn step(&mut self, params: &StepParams, world: &mut DemWorld) -> Result<(), DemError> {
+        let mut t0 = Instant::now();
+        // broad_phase
+        let need = world.dirty
+            || self.ref_disk.len() != world.disks.len()
+            || self.ref_wall.len() != world.walls.len()
+            || {
+                let mut wmax: f64 = 0.0;
+                for (w, e) in world.walls.ends.iter().enumerate() {
+                    for k in 0..2 {
+                        let r = self.ref_wall[w][k];
+                        wmax =
+                            wmax.max(((e[k][0] - r[0]).powi(2) + (e[k][1] - r[1]).powi(2)).sqrt());
+                    }
+                }
+                2.0 * self.max_disp > params.skin || self.max_disp + wmax > params.skin
+            };
+        if need {
+            world.sync_disks();
+            self.rebuild(params, world);
+            self.timers.rebuilds += 1;
+        }
+        t0 = self.timers.add(Stage::BroadPhase, t0);
+
+        // geometry: disk positions were placed at the end of the previous integrate; nothing
+        // else to prepare (the contact kernels compute their own geometry).
+        t0 = self.timers.add(Stage::Geometry, t0);
+
+        // laws
+        let dt = params.dt;
+        let total = params.coulomb_on_total;
+        {
+            let disks = &world.disks;
+            let bodies = &world.bodies;
+            let bonds = &world.bonds;
+            let kin = |d: usize| {
+                let b = disks.body[d] as usize;
+                Kin {
+                    x: bodies.pos[b],
+                    v: bodies.vel[b],
+                    w: bodies.omega[b],
+                }
+            };
+            world
+                .contacts
+                .disk
+                .par_iter_mut()
+                .with_min_len(params.min_chunk)
+                .for_each(|c| {
+                    let (i, j) = (c.i as usize, c.j as usize);
+                    let strength = if law::is_bonded(c) {
+                        match bonds.kind[c.bond as usize] {
+                            BondKind::Contact {
+                                normal_strength,
+                                shear_strength,
+                            } => Some((normal_strength, shear_strength)),
+                            BondKind::Parallel(_) => None,
+                        }
+                    } else {
+                        None
+                    };
+                    law::linear_slip_disks(
+                        c,
+                        disks.pos[i],
+                        disks.radius[i],
+                        &kin(i),
+                        disks.pos[j],
+                        disks.radius[j],
+                        &kin(j),
+                        dt,
+                        total,
+                        strength,
+                    );
+                });
+            let walls = &world.walls;
+            world
+                .contacts
+                .wall
+                .par_iter_mut()
+                .with_min_len(params.min_chunk)
+                .for_each(|c| {
+                    let d = c.disk as usize;
+                    let w = c.wall as usize;
+                    law::linear_slip_wall(
+                        c,
+                        walls.ends[w],
+                        walls.end_vel[w],
+                        disks.pos[d],
+                        disks.radius[d],
+                        &kin(d),
+                        dt,
+                        total,
+                    );
+                });
+        }
+        if !world.bonds.is_empty() {
+            for c in world.contacts.disk.iter_mut() {
+                if c.bond != NONE && c.bond & BROKEN_BIT != 0 {
+                    let b = (c.bond & !BROKEN_BIT) as usize;
+                    world.bonds.state[b].broken = true;
+                    c.bond = NONE;
+                }
+            }
+        }
+        // wall resultants, serial in list order
+        for w in 0..world.walls.len() {
+            world.walls.force[w] = [0.0; 2];
+            world.walls.n_contacts[w] = 0;
+        }
+        for c in &world.contacts.wall {
+            if c.f != [0.0; 2] {
+                let w = c.wall as usize;
+                world.walls.force[w][0] -= c.f[0];
+                world.walls.force[w][1] -= c.f[1];
+                world.walls.n_contacts[w] += 1;
+            }
+        }
+        t0 = self.timers.add(Stage::Laws, t0);
+
+        // bonds
+        {
+            let disks = &world.disks;
+            let bodies = &world.bodies;
+            let pair = &world.bonds.pair;
+            let kind = &world.bonds.kind;
+            world
+                .bonds
+                .state
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(params.min_chunk)
+                .for_each(|(k, s)| {
+                    let BondKind::Parallel(spec) = kind[k] else {
+                        return;
+                    };
+                    if s.broken {
+                        s.f = [0.0; 2];
+                        s.tq = [0.0; 2];
+                        return;
+                    }
+                    let [a, b] = pair[k];
+                    let (a, b) = (a as usize, b as usize);
+                    let kin = |d: usize| {
+                        let bb = disks.body[d] as usize;
+                        Kin {
+                            x: bodies.pos[bb],
+                            v: bodies.vel[bb],
+                            w: bodies.omega[bb],
+                        }
+                    };
+                    let t = disks.thickness[a].min(disks.thickness[b]);
+                    let u = law::parallel_bond(
+                        &spec,
+                        &mut s.fn_,
+                        &mut s.fs,
+                        &mut s.moment,
+                        disks.pos[a],
+                        disks.radius[a],
+                        &kin(a),
+                        disks.pos[b],
+                        disks.radius[b],
+                        &kin(b),
+                        t,
+                        dt,
+                    );
+                    s.f = u.f;
+                    s.tq = u.tq;
+                    s.broken = u.broke;
+                });
+        }
+        t0 = self.timers.add(Stage::Bonds, t0);
+
+        // loads: applied forces + moving wheel loads, per body
+        self.loads.clear();
+        self.loads.extend_from_slice(&world.bodies.applied);
+        for ml in &self.moving_loads {
+            ml.apply(world, world.time, &mut self.loads);
+        }
+        t0 = self.timers.add(Stage::Loads, t0);
+
+        // integrate
+        self.integrate(params, world);
+        self.timers.add(Stage::Integrate, t0);
+        world.time += dt;
+        world.step += 1;
+        Ok(())
+    }
+
+    fn integrate(&mut self, params: &StepParams, world: &mut DemWorld) {
+        let dt = params.dt;
+        let g = params.gravity;
+        let alpha = params.local_damping;
+        let dd = &world.contacts.disk;
+        let dw = &world.contacts.wall;
+        let bs = &world.bonds.state;
+        let (dd_start, dd_list) = (&self.dd_start, &self.dd_list);
+        let (dw_start, dw_list) = (&self.dw_start, &self.dw_list);
+        let (bd_start, bd_list) = (&self.bd_start, &self.bd_list);
+        let loads = &self.loads;
+        let b = &mut world.bodies;
+        let mass = &b.mass;
+        let inertia = &b.inertia;
+        let motion = &b.motion;
+        b.pos
+            .par_iter_mut()
+            .zip(b.vel.par_iter_mut())
+            .zip(b.angle.par_iter_mut())
+            .zip(b.omega.par_iter_mut())
+            .zip(b.force.par_iter_mut())
+            .zip(b.torque.par_iter_mut())
+            .zip(b.accel.par_iter_mut())
+            .enumerate()
+            .with_min_len(params.min_chunk)
+            .for_each(
+                |(k, ((((((pos, vel), angle), omega), force), torque), accel))| {
+                    let m = mass[k];
+                    let mut f = [loads[k][0] + m * g[0], loads[k][1] + m * g[1]];
+                    let mut tq = 0.0;
+                    for &e in &dd_list[dd_start[k] as usize..dd_start[k + 1] as usize] {
+                        let c = &dd[(e >> 1) as usize];
+                        if e & 1 == 1 {
+                            f[0] += c.f[0];
+                            f[1] += c.f[1];
+                            tq += c.tq[1];
+                        } else {
+                            f[0] -= c.f[0];
+                            f[1] -= c.f[1];
+                            tq += c.tq[0];
+                        }
+                    }
+                    for &e in &dw_list[dw_start[k] as usize..dw_start[k + 1] as usize] {
+                        let c = &dw[e as usize];
+                        f[0] += c.f[0];
+                        f[1] += c.f[1];
+                        tq += c.tq;
+                    }
+                    for &e in &bd_list[bd_start[k] as usize..bd_start[k + 1] as usize] {
+                        let s = &bs[(e >> 1) as usize];
+                        if e & 1 == 1 {
+                            f[0] += s.f[0];
+                            f[1] += s.f[1];
+                            tq += s.tq[1];
+                        } else {
+                            f[0] -= s.f[0];
+                            f[1] -= s.f[1];
+                            tq += s.tq[0];
+                        }
+                    }
+                    *force = f;
+                    *torque = tq;
+                    let mo = motion[k];
+                    let v_old = *vel;
+                    if alpha > 0.0 {
+                        // PFC local damping: F_d = -alpha |F| sign(v), per component
+                        for a in 0..2 {
+                            f[a] -=
+                                alpha * f[a].abs() * vel[a].signum() * (vel[a] != 0.0) as u8 as f64;
+                        }
+                        tq -= alpha * tq.abs() * omega.signum() * (*omega != 0.0) as u8 as f64;
+                    }
+                    for a in 0..2 {
+                        if mo.fix[a] {
+                            vel[a] = mo.velocity[a];
+                        } else {
+                            vel[a] += dt * f[a] / m;
+                        }
+                        pos[a] += dt * vel[a];
+                    }
+                    if mo.fix[2] {
+                        *omega = mo.omega;
+                    } else {
+                        *omega += dt * tq / inertia[k];
+                    }
+                    *angle += dt * *omega;
+                    *accel = [(vel[0] - v_old[0]) / dt, (vel[1] - v_old[1]) / dt];
+                },
+            );
+        // walls
+        let w = &mut world.walls;
+        for k in 0..w.len() {
+            match w.motion[k] {
+                WallMotion::Fixed | WallMotion::External => {}
+                WallMotion::Velocity(v) => {
+                    w.end_vel[k] = [v, v];
+                    for e in 0..2 {
+                        w.ends[k][e][0] += dt * v[0];
+                        w.ends[k][e][1] += dt * v[1];
+                    }
+                }
+                WallMotion::Servo {
+                    target,
+                    direction,
+                    area,
+                    alpha,
+                    max_speed,
+                } => {
+                    let f = w.force[k];
+                    // compressive stress: the material pushes the wall against `direction`
+                    let sigma = -(f[0] * direction[0] + f[1] * direction[1]) / area;
+                    let nc = w.n_contacts[k].max(1) as f64;
+                    let gain = alpha * area / (w.kn[k] * nc * dt);
+                    let speed = (gain * (target - sigma)).clamp(-max_speed, max_speed);
+                    let v = [speed * direction[0], speed * direction[1]];
+                    w.end_vel[k] = [v, v];
+                    for e in 0..2 {
+                        w.ends[k][e][0] += dt * v[0];
+                        w.ends[k][e][1] += dt * v[1];
+                    }
+                }
+            }
+        }
+        // disk positions follow their bodies; largest displacement since the last rebuild
+        let b = &world.bodies;
+        let refs = &self.ref_disk;
+        let max2 = world
+            .disks
+            .pos
+            .par_iter_mut()
+            .zip(world.disks.offset.par_iter())
+            .zip(world.disks.body.par_iter())
+            .enumerate()
+            .with_min_len(params.min_chunk)
+            .map(|(k, ((p, o), &bi))| {
+                let bi = bi as usize;
+                let x = b.pos[bi];
+                if o[0] == 0.0 && o[1] == 0.0 {
+                    *p = x;
+                } else {
+                    let (s, c) = b.angle[bi].sin_cos();
+                    *p = [x[0] + c * o[0] - s * o[1], x[1] + s * o[0] + c * o[1]];
+                }
+                let r = refs[k];
+                (p[0] - r[0]).powi(2) + (p[1] - r[1]).powi(2)
+            })
+            .reduce(|| 0.0, f64::max);
+        self.max_disp = max2.sqrt();
+    }
+
+    /// Rebuilds the Verlet lists (cell lists over the disks; all walls against all disks),
+    /// keeps the shear history of pairs that stay, and rebuilds the per-body gather lists.
+    fn rebuild(&mut self, params: &StepParams, world: &mut DemWorld) {
+        let skin = params.skin;
+        let d = &world.disks;
+        let n = d.len();
+        let mut new_pairs = std::mem::take(&mut self.scratch_pairs);
+        new_pairs.clear();
+        if n > 0 {
+            let rmax = d.radius.iter().cloned().fold(0.0, f64::max);
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in &d.pos {
+                for a in 0..2 {
+                    lo[a] = lo[a].min(p[a]);
+                    hi[a] = hi[a].max(p[a]);
+                }
+            }
+            let mut h = 2.0 * rmax + skin;
+            let mut nx;
+            let mut ny;
+            loop {
+                nx = (((hi[0] - lo[0]) / h) as usize + 1).max(1);
+                ny = (((hi[1] - lo[1]) / h) as usize + 1).max(1);
+                if nx * ny <= 4 * n + 64 {
+                    break;
+                }
+                h *= 2.0;
+            }
+            let cell_of = |p: [f64; 2]| -> usize {
+                let cx = (((p[0] - lo[0]) / h) as usize).min(nx - 1);
+                let cy = (((p[1] - lo[1]) / h) as usize).min(ny - 1);
+                cy * nx + cx
+            };
+            self.cell_start.clear();
+            self.cell_start.resize(nx * ny + 1, 0);
+            for p in &d.pos {
+                self.cell_start[cell_of(*p) + 1] += 1;
+            }
+            for c in 0..nx * ny {
+                self.cell_start[c + 1] += self.cell_start[c];
+            }
+            self.cells.clear();
+            self.cells.resize(n, 0);
+            let mut fill: Vec<u32> = self.cell_start[..nx * ny].to_vec();
+            for (k, p) in d.pos.iter().enumerate() {
+                let c = cell_of(*p);
+                self.cells[fill[c] as usize] = k as u32;
+                fill[c] += 1;
+            }
+            let blank = |i: u32, j: u32| DiskContact {
+                i,
+                j,
+                bond: NONE,
+                kn: 0.0,
+                ks: 0.0,
+                mu: 0.0,
+                cn: 0.0,
+                cs: 0.0,
+                fs: 0.0,
+                f: [0.0; 2],
+                tq: [0.0; 2],
+            };
+            for cy in 0..ny {
+                for cx in 0..nx {
+                    let c = cy * nx + cx;
+                    let a =
+                        &self.cells[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+                    // half stencil: self, +x, and the three cells of the row above
+                    let neigh: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
+                    for (ia, &i) in a.iter().enumerate() {
+                        for &j in &a[ia + 1..] {
+                            if close(d, i, j, skin) {
+                                new_pairs.push(blank(i.min(j), i.max(j)));
+                            }
+                        }
+                    }
+                    for (ox, oy) in neigh {
+                        let (qx, qy) = (cx as isize + ox, cy as isize + oy);
+                        if qx < 0 || qx >= nx as isize || qy >= ny as isize {
+                            continue;
+                        }
+                        let q = qy as usize * nx + qx as usize;
+                        let bq = &self.cells
+                            [self.cell_start[q] as usize..self.cell_start[q + 1] as usize];
+                        for &i in a {
+                            for &j in bq {
+                                if close(d, i, j, skin) {
+                                    new_pairs.push(blank(i.min(j), i.max(j)));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            // bonded pairs (contact bonds) stay in the list whatever their distance
+            for (k, p) in world.bonds.pair.iter().enumerate() {
+                if matches!(world.bonds.kind[k], BondKind::Contact { .. })
+                    && !world.bonds.state[k].broken
+                {
+                    new_pairs.push(blank(p[0], p[1]));
+                }
+            }
+            new_pairs.retain(|c| d.body[c.i as usize] != d.body[c.j as usize]);
+            new_pairs.sort_unstable_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
+            new_pairs.dedup_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
+        }
+        // contact bond lookup
+        let mut cbonds: Vec<(u64, u32)> = world
+            .bonds
+            .pair
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| {
+                matches!(world.bonds.kind[*k], BondKind::Contact { .. })
+                    && !world.bonds.state[*k].broken
+            })
+            .map(|(k, p)| (((p[0] as u64) << 32) | p[1] as u64, k as u32))
+            .collect();
+        cbonds.sort_unstable();
+        // properties and history merge (both lists sorted by key)
+        let old = &world.contacts.disk;
+        let mut oi = 0;
+        let mats = &world.materials;
+        let bodies = &world.bodies;
+        let m_eff_of = |bi: usize, bj: usize| {
+            let inv = |b: usize| {
+                let mo = bodies.motion[b];
+                if mo.fix[0] && mo.fix[1] {
+                    0.0
+                } else {
+                    1.0 / bodies.mass[b]
+                }
+            };
+            let s = inv(bi) + inv(bj);
+            if s > 0.0 {
+                1.0 / s
+            } else {
+                bodies.mass[bi].min(bodies.mass[bj])
+            }
+        };
+        for c in new_pairs.iter_mut() {
+            let key = ((c.i as u64) << 32) | c.j as u64;
+            while oi < old.len() && (((old[oi].i as u64) << 32) | old[oi].j as u64) < key {
+                oi += 1;
+            }
+            if oi < old.len() && old[oi].i == c.i && old[oi].j == c.j {
+                *c = old[oi];
+                if c.bond & BROKEN_BIT != 0 {
+                    c.bond = NONE;
+                }
+                continue;
+            }
+            let (i, j) = (c.i as usize, c.j as usize);
+            let (ma, mb) = (&mats[d.material[i] as usize], &mats[d.material[j] as usize]);
+            let comb = |x: f64, y: f64| {
+                if x + y > 0.0 {
+                    2.0 * x * y / (x + y)
+                } else {
+                    0.0
+                }
+            };
+            c.kn = comb(ma.kn, mb.kn);
+            c.ks = comb(ma.ks, mb.ks);
+            c.mu = ma.friction.min(mb.friction);
+            let me = m_eff_of(d.body[i] as usize, d.body[j] as usize);
+            let gamma = ma.gamma_n.max(mb.gamma_n);
+            c.cn = law::dashpot(
+                me,
+                c.kn,
+                0.5 * (ma.damping_normal + mb.damping_normal),
+                gamma,
+            );
+            c.cs = if gamma > 0.0 {
+                0.0
+            } else {
+                law::dashpot(me, c.ks, 0.5 * (ma.damping_shear + mb.damping_shear), 0.0)
+            };
+            if let Ok(p) = cbonds.binary_search_by_key(&key, |x| x.0) {
+                c.bond = cbonds[p].1;
+            }
+        }
+        self.scratch_pairs = std::mem::replace(&mut world.contacts.disk, new_pairs);
+        // walls: every disk against every segment
+        let w = &world.walls;
+        let mut new_w: Vec<WallContact> = Vec::new();
+        for k in 0..n {
+            let x = d.pos[k];
+            let r = d.radius[k];
+            for s in 0..w.len() {
+                let (q, _) = law::closest_on_segment(w.ends[s][0], w.ends[s][1], x);
+                let dist2 = (x[0] - q[0]).powi(2) + (x[1] - q[1]).powi(2);
+                if dist2 < (r + skin).powi(2) {
+                    let me = bodies.mass[d.body[k] as usize];
+                    let gamma = w.gamma_n[s];
+                    new_w.push(WallContact {
+                        disk: k as u32,
+                        wall: s as u32,
+                        kn: w.kn[s],
+                        ks: w.ks[s],
+                        mu: w.friction[s],
+                        cn: law::dashpot(me, w.kn[s], w.damping[s][0], gamma),
+                        cs: if gamma > 0.0 {
+                            0.0
+                        } else {
+                            law::dashpot(me, w.ks[s], w.damping[s][1], 0.0)
+                        },
+                        fs: 0.0,
+                        f: [0.0; 2],
+                        tq: 0.0,
+                        point: q,
+                    });
+                }
+            }
+        }
+        let old = &world.contacts.wall;
+        let mut oi = 0;
+        for c in new_w.iter_mut() {
+            let key = ((c.disk as u64) << 32) | c.wall as u64;
+            while oi < old.len() && (((old[oi].disk as u64) << 32) | old[oi].wall as u64) < key {
+                oi += 1;
+            }
+            if oi < old.len() && old[oi].disk == c.disk && old[oi].wall == c.wall {
+                c.fs = old[oi].fs;
+            }
+        }
+        world.contacts.wall = new_w;
+        // gather lists per body
+        let nb = world.bodies.len();
+        let body_of = |disk: u32| d.body[disk as usize] as usize;
+        build_csr(
+            nb,
+            world.contacts.disk.iter().enumerate().flat_map(|(k, c)| {
+                [
+                    (body_of(c.i), (k as u32) << 1),
+                    (body_of(c.j), ((k as u32) << 1) | 1),
+                ]
+            }),
+            &mut self.dd_start,
+            &mut self.dd_list,
+        );
+        build_csr(
+            nb,
+            world
+                .contacts
+                .wall
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (body_of(c.disk), k as u32)),
+            &mut self.dw_start,
+            &mut self.dw_list,
+        );
+        build_csr(
+            nb,
+            world
+                .bonds
+                .pair
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| matches!(world.bonds.kind[*k], BondKind::Parallel(_)))
+                .flat_map(|(k, p)| {
+                    [
+                        (body_of(p[0]), (k as u32) << 1),
+                        (body_of(p[1]), ((k as u32) << 1) | 1),
+                    ]
+                }),
+            &mut self.bd_start,
+            &mut self.bd_list,
+        );
+        self.ref_disk.clear();
+        self.ref_disk.extend_from_slice(&d.pos);
+        self.ref_wall.clear();
+        self.ref_wall.extend_from_slice(&w.ends);
+        self.max_disp = 0.0;
+        world.dirty = false;
+    }
+
+    /// Forces a neighbour-list rebuild at the next step (after moving bodies by hand).
+    pub fn invalidate(&mut self) {
+        self.ref_disk.clear();
+    }
+}
+
+#[inline(always)]
+fn close(d: &crate::world::Disks, i: u32, j: u32, skin: f64) -> bool {
+    let (a, b) = (d.pos[i as usize], d.pos[j as usize]);
+    let r = d.radius[i as usize] + d.radius[j as usize] + skin;
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) < r * r
+}
+
+/// Compressed rows: for each owner the entries in the order given.
+fn build_csr(
+    n: usize,
+    items: impl Iterator<Item = (usize, u32)> + Clone,
+    start: &mut Vec<u32>,
+    list: &mut Vec<u32>,
+) {
+    start.clear();
+    start.resize(n + 1, 0);
+    for (o, _) in items.clone() {
+        start[o + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    list.clear();
+    list.resize(start[n] as usize, 0);
+    let mut fill: Vec<u32> = start[..n].to_vec();
+    for (o, e) in items {
+        list[fill[o] as usize] = e;
+        fill[o] += 1;
+    }
+}
+
+/// Stable time step, PFC's estimate: min over free bodies of sqrt(m / k_tran) and
+/// sqrt(I / k_rot), where k_tran sums max(kn, ks) of every contact candidate and bond
+/// (a parallel bond adds max(kn_bar, ks_bar) A) and k_rot sums ks a^2 (a the lever arm)
+/// and the bond's kn_bar I_bar + ks_bar A a^2. A body without contacts is counted with one
+/// contact of its own material, so a loose particle cannot pass an unstable step.
+pub fn stable_dt(world: &DemWorld, skin: f64) -> f64 {
+    let b = &world.bodies;
+    let d = &world.disks;
+    let nb = b.len();
+    let mut kt = vec![0.0; nb];
+    let mut kr = vec![0.0; nb];
+    let mut w = world.clone();
+    let mut p = DemPipeline::new();
+    p.rebuild(
+        &StepParams {
+            skin,
+            ..StepParams::default()
+        },
+        &mut w,
+    );
+    let lever = |disk: usize| {
+        let o = d.offset[disk];
+        (o[0] * o[0] + o[1] * o[1]).sqrt() + d.radius[disk]
+    };
+    for c in &w.contacts.disk {
+        for disk in [c.i as usize, c.j as usize] {
+            let bi = d.body[disk] as usize;
+            kt[bi] += c.kn.max(c.ks);
+            kr[bi] += c.ks * lever(disk).powi(2);
+        }
+    }
+    for c in &w.contacts.wall {
+        let disk = c.disk as usize;
+        let bi = d.body[disk] as usize;
+        kt[bi] += c.kn.max(c.ks);
+        kr[bi] += c.ks * lever(disk).powi(2);
+    }
+    for (k, pr) in world.bonds.pair.iter().enumerate() {
+        if let BondKind::Parallel(spec) = world.bonds.kind[k] {
+            let (a, bb) = (pr[0] as usize, pr[1] as usize);
+            let t = d.thickness[a].min(d.thickness[bb]);
+            let (_, area, inertia) =
+                law::parallel_bond_section(&spec, d.radius[a], d.radius[bb], t);
+            for disk in [a, bb] {
+                let bi = d.body[disk] as usize;
+                kt[bi] += spec.kn.max(spec.ks) * area;
+                kr[bi] += spec.kn * inertia + spec.ks * area * lever(disk).powi(2);
+            }
+        }
+    }
+    let mut dt = f64::INFINITY;
+    for k in 0..nb {
+        let mo = b.motion[k];
+        if mo.fix == [true; 3] {
+            continue;
+        }
+        let first = b.first_disk[k] as usize;
+        let mat = &world.materials[d.material[first] as usize];
+        let ktk = if kt[k] > 0.0 {
+            kt[k]
+        } else {
+            mat.kn.max(mat.ks)
+        };
+        let krk = if kr[k] > 0.0 {
+            kr[k]
+        } else {
+            mat.ks.max(mat.kn) * lever(first).powi(2)
+        };
+        if !(mo.fix[0] && mo.fix[1]) {
+            dt = dt.min((b.mass[k] / ktk).sqrt());
+        }
+        if !mo.fix[2] {
+            dt = dt.min((b.inertia[k] / krk).sqrt());
+        }
+    }
+    dt
+}
+
+/// Checks `dt` against [`stable_dt`]; an error names both.
+pub fn check_dt(world: &DemWorld, dt: f64, skin: f64) -> Result<f64, DemError> {
+    let lim = stable_dt(world, skin);
+    if !(dt > 0.0 && dt.is_finite()) || dt > lim {
+        return Err(DemError::TimeStep { dt, limit: lim });
+    }
+    Ok(lim)
+}

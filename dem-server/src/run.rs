@@ -1,0 +1,3 @@
+pub fn run(_p: &std::path::Path) -> anyhow::Result<()> {
+    anyhow::bail!("todo")
+}
