@@ -18,6 +18,7 @@ pub mod kernel;
 pub mod material;
 pub mod mesh;
 pub mod model;
+pub mod verify;
 
 pub use material::{Elastic, MohrCoulomb, PressurePower, Stress};
 pub use mesh::{Grid, LayerSpec, ZoneId};

@@ -712,8 +712,9 @@ impl Model {
         self.steps += 1;
     }
 
-    /// FLAC's unbalanced-force ratio: the largest unbalanced force at a free grid-point component
-    /// over the mean magnitude of the gravity force of a grid point, from the last step.
+    /// FLAC's unbalanced-force ratio of the last step: the largest unbalanced force at a free
+    /// grid-point component over the mean representative internal force, the latter being the sum
+    /// of the magnitudes of the zone corner forces a grid point receives (Itasca FLAC 7, "ratio").
     pub fn unbalanced_ratio(&self) -> f64 {
         let fix = &self.fix;
         let fmax = self
@@ -730,11 +731,23 @@ impl Model {
                 m
             })
             .reduce(|| 0.0, f64::max);
-        let gnorm = (self.gravity[0].powi(2) + self.gravity[1].powi(2)).sqrt();
-        // serial sum: deterministic and cheap
-        let mean_w: f64 = self.mass.iter().sum::<f64>() * gnorm / self.mass.len() as f64;
-        let mean_w = if mean_w > 0.0 { mean_w } else { 1.0 };
-        fmax / mean_w
+        // serial sum: deterministic and cheap next to a step
+        let off = &self.grid.gp_corner_offsets;
+        let mut total = 0.0;
+        for n in 0..self.grid.n_gp() {
+            for &e in &self.grid.gp_corners[off[n] as usize..off[n + 1] as usize] {
+                let c = self.corner_f[(e >> 2) as usize][(e & 3) as usize];
+                total += (c[0] * c[0] + c[1] * c[1]).sqrt();
+            }
+        }
+        let mean = total / self.grid.n_gp() as f64;
+        if mean > 0.0 {
+            fmax / mean
+        } else if fmax == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// Static stage (FLAC's "solve"): local damping, steps of `dt` until the unbalanced-force ratio
