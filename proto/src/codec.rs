@@ -281,14 +281,28 @@ fn put_vec2(
     v: &[[f64; 2]],
     out: &mut Vec<u8>,
 ) -> Result<(), ProtoError> {
+    check_all_finite(kind, field, v)?;
+    let start = out.len();
+    out.resize(start + 16 * v.len(), 0);
+    for (p, c) in v.iter().zip(out[start..].chunks_exact_mut(16)) {
+        c[..8].copy_from_slice(&p[0].to_le_bytes());
+        c[8..].copy_from_slice(&p[1].to_le_bytes());
+    }
+    Ok(())
+}
+
+/// Whole-slice check first (the common case), then the first offender for the error.
+fn check_all_finite(
+    kind: &'static str,
+    field: &'static str,
+    v: &[[f64; 2]],
+) -> Result<(), ProtoError> {
+    if v.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
+        return Ok(());
+    }
     for (i, p) in v.iter().enumerate() {
         check_f64(kind, field, 2 * i, p[0])?;
         check_f64(kind, field, 2 * i + 1, p[1])?;
-    }
-    out.reserve(16 * v.len());
-    for p in v {
-        out.extend_from_slice(&p[0].to_le_bytes());
-        out.extend_from_slice(&p[1].to_le_bytes());
     }
     Ok(())
 }
@@ -391,14 +405,16 @@ impl<'a> Reader<'a> {
     /// before allocating, so a wrong count cannot make us allocate more than the payload.
     fn vec2(&mut self, field: &'static str, n: u32) -> Result<Vec<[f64; 2]>, ProtoError> {
         let s = self.take(field, 16 * n as u64)?;
-        let mut v = Vec::with_capacity(n as usize);
-        for (i, c) in s.chunks_exact(16).enumerate() {
-            let x = f64::from_le_bytes(c[0..8].try_into().expect("8 bytes"));
-            let y = f64::from_le_bytes(c[8..16].try_into().expect("8 bytes"));
-            check_f64(self.kind, field, 2 * i, x)?;
-            check_f64(self.kind, field, 2 * i + 1, y)?;
-            v.push([x, y]);
-        }
+        let v: Vec<[f64; 2]> = s
+            .chunks_exact(16)
+            .map(|c| {
+                [
+                    f64::from_le_bytes(c[0..8].try_into().expect("8 bytes")),
+                    f64::from_le_bytes(c[8..16].try_into().expect("8 bytes")),
+                ]
+            })
+            .collect();
+        check_all_finite(self.kind, field, &v)?;
         Ok(v)
     }
     fn finish(self) -> Result<(), ProtoError> {

@@ -430,11 +430,13 @@ pub fn serve_fdm_tcp<S: FdmSide + ?Sized>(
             )
             | Err(
                 e @ CouplingError::Transport {
-                    source: TransportError::Proto(_),
+                    source:
+                        TransportError::Proto(_) | TransportError::Timeout(_) | TransportError::Closed,
                     ..
                 },
             ) => {
-                // not our client: drop it and keep listening
+                // not (yet) our client: a wrong token, a first frame that is not a valid
+                // hello, silence or a hang-up before the hello; drop it and keep listening
                 last_refusal = e.to_string();
             }
             Err(e) => return Err(e),

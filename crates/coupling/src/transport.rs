@@ -3,7 +3,7 @@
 //! codec, caps and finiteness checks as TCP, and the two give bit-identical runs.
 
 use crate::TransportError;
-use proto::{decode_payload, encode, Decoder, Header, Message, HEADER_LEN};
+use proto::{encode, Decoder, Message};
 use std::net::{IpAddr, SocketAddr};
 use std::sync::mpsc;
 use std::sync::Arc;
@@ -253,24 +253,28 @@ impl Transport for TcpTransport {
             .map_err(eof_is_closed)
     }
 
+    /// Reads whatever the socket has into a buffer and decodes from it (one read call per
+    /// frame in the lockstep exchange, instead of one for the header and one for the
+    /// payload). The header is checked as soon as its 16 bytes are in, so a length above the
+    /// cap is refused before the payload is read.
     fn recv(&mut self) -> Result<Message, TransportError> {
-        let (stream, rbuf, timeout, dec) =
-            (&mut self.stream, &mut self.rbuf, self.timeout, self.decoder);
-        self.rt.block_on(async {
-            let work = async {
-                let mut hb = [0u8; HEADER_LEN];
-                stream.read_exact(&mut hb).await.map_err(eof_is_closed)?;
-                // the header is checked (magic, version, kind, cap) before the payload is read
-                let h = Header::parse(&hb, dec.max_payload)?;
-                rbuf.resize(h.payload_len as usize, 0);
-                stream.read_exact(rbuf).await.map_err(eof_is_closed)?;
-                Ok(decode_payload(h.kind, rbuf)?)
-            };
-            match tokio::time::timeout(timeout, work).await {
-                Ok(r) => r,
-                Err(_) => Err(TransportError::Timeout(timeout)),
+        let deadline = tokio::time::Instant::now() + self.timeout;
+        loop {
+            if let Some((m, used)) = self.decoder.decode_slice(&self.rbuf)? {
+                self.rbuf.drain(..used);
+                return Ok(m);
             }
-        })
+            self.rbuf.reserve(1 << 16);
+            let (stream, rbuf, timeout) = (&mut self.stream, &mut self.rbuf, self.timeout);
+            let n = self
+                .rt
+                .block_on(async { tokio::time::timeout_at(deadline, stream.read_buf(rbuf)).await })
+                .map_err(|_| TransportError::Timeout(timeout))?
+                .map_err(eof_is_closed)?;
+            if n == 0 {
+                return Err(TransportError::Closed);
+            }
+        }
     }
 
     fn set_max_payload(&mut self, max: u32) {

@@ -492,6 +492,58 @@ fn solver_failure_aborts_the_peer() {
     assert!(fe.contains("aborted") && fe.contains("not finite"), "{fe}");
 }
 
+/// An FDM side whose state turns NaN stops before sending it, naming the step and point.
+#[test]
+fn fdm_nan_state_is_not_sent() {
+    let (mut bed, mut block) = damped(DT);
+    bed.k = f64::NAN; // the first advance makes every coordinate NaN
+    let (cf, cd) = cfgs(DT);
+    let (a, b) = run_in_process(
+        &mut bed,
+        &mut block,
+        &cf,
+        &cd,
+        &sched(100),
+        Duration::from_secs(5),
+    );
+    let fe = a.unwrap_err();
+    assert!(
+        matches!(
+            fe,
+            CouplingError::NonFinite {
+                step: 1,
+                point: 0,
+                ..
+            }
+        ),
+        "{fe}"
+    );
+    let de = b.unwrap_err().to_string();
+    assert!(
+        de.contains("step 1") && de.contains("FDM coupling-point coordinates"),
+        "{de}"
+    );
+}
+
+/// A silent stranger holding the port does not stop the run: after its hello times out the
+/// server takes the next connection.
+#[test]
+fn silent_stranger_does_not_block_the_run() {
+    let (r, (), _) = with_server(opts(500), 20, |addr| {
+        let s = std::net::TcpStream::connect(addr).unwrap();
+        let (_, cd) = cfgs(DT);
+        let (_, mut block) = damped(DT);
+        let o = TcpOptions {
+            timeout: Duration::from_secs(3),
+            connect_timeout: Duration::from_secs(3),
+            ..TcpOptions::default()
+        };
+        connect_and_run_dem(addr, &o, &mut block, &cd).unwrap();
+        drop(s);
+    });
+    assert_eq!(r.unwrap().end_step, 20);
+}
+
 #[test]
 fn non_loopback_bind_refused_by_default() {
     let e = TcpServer::bind("0.0.0.0:0".parse().unwrap(), TcpOptions::default())
