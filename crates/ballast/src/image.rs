@@ -108,7 +108,10 @@ pub fn write_png(path: &Path, img: &Grey) -> Result<(), BallastError> {
 }
 
 /// Otsu's threshold (Otsu 1979): the grey level that maximises the between-class variance of
-/// a 256-bin histogram; returned in [0, 1] as the midpoint between the two class bins.
+/// a 256-bin histogram, returned in [0, 1]. When the maximum is a plateau (a binary image has
+/// the same variance for every level between its two greys) the middle of the plateau is
+/// taken, so a binary image is cut at 0.5 and marching squares puts the outline on the pixel
+/// edges rather than on the stone's pixel centres.
 pub fn otsu(img: &Grey) -> f64 {
     let mut hist = [0u64; 256];
     for &x in &img.v {
@@ -117,7 +120,7 @@ pub fn otsu(img: &Grey) -> f64 {
     let total = img.v.len() as f64;
     let sum_all: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
     let (mut w0, mut sum0) = (0.0, 0.0);
-    let (mut best, mut best_t) = (-1.0, 127usize);
+    let (mut best, mut best_lo, mut best_hi) = (-1.0, 127usize, 127usize);
     for (t, &c) in hist.iter().enumerate().take(255) {
         w0 += c as f64;
         sum0 += t as f64 * c as f64;
@@ -128,12 +131,15 @@ pub fn otsu(img: &Grey) -> f64 {
         let m0 = sum0 / w0;
         let m1 = (sum_all - sum0) / w1;
         let var = w0 * w1 * (m0 - m1).powi(2);
-        if var > best {
+        if var > best * (1.0 + 1e-12) {
             best = var;
-            best_t = t;
+            best_lo = t;
+            best_hi = t;
+        } else if var >= best * (1.0 - 1e-12) {
+            best_hi = t;
         }
     }
-    (best_t as f64 + 0.5) / 255.0
+    (0.5 * (best_lo + best_hi) as f64 + 0.5) / 255.0
 }
 
 #[cfg(test)]
@@ -157,6 +163,8 @@ mod tests {
         }
         let t = otsu(&r);
         assert!(t > 0.1 && t < 0.9, "{t}");
+        let bin = Grey { width: 2, height: 1, v: vec![0.0, 1.0] };
+        assert!((otsu(&bin) - 0.5).abs() < 0.01, "{}", otsu(&bin));
         assert!(read_png(&dir.join("missing.png")).is_err());
         std::fs::write(dir.join("bad.png"), b"not a png").unwrap();
         let e = read_png(&dir.join("bad.png")).unwrap_err().to_string();
