@@ -1,4 +1,204 @@
-//! STOP: before writing anything, read /work/TEAM-RULES.md (team rules: which paths you own,
-//! CARGO_TARGET_DIR=/tmp/tgt-fdm, commit rules, 20:50 UTC deadline, the shared `record` crate API
-//! for HDF5/VTK/verify JSON). It was left out of your task prompt by mistake; it applies to you.
-fn main() { eprintln!("not built yet"); std::process::exit(2) }
+//! `fdm-server`: the FDM side of a run.
+//!
+//! - `fdm-server run SCENARIO.toml [--out DIR] [--threads N]`: geostatic and dynamic stages of a
+//!   scenario with histories (HDF5) and snapshots (VTU/PVD).
+//! - `fdm-server verify --out target/verify/fdm.json`: the verification suite (issue 2's table).
+//! - `fdm-server bench [--steps N]`: zone-steps per second on the paper's block at 1 and 2 threads.
+//! - `fdm-server refine`: the mesh-refinement study of docs/parts/fdm-verification.md.
+//!
+//! Exit codes: 0 success, 1 a verification case failed, 2 bad input (scenario, arguments),
+//! 3 I/O or output error, 4 non-finite state or no convergence, 5 internal error.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use fdm::{FdmError, Stage};
+
+#[derive(Parser)]
+#[command(name = "fdm-server", version, about = "FLAC-style explicit finite-difference continuum (subgrade)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scenario standalone.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder (default: output.dir of the scenario, or out/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Threads (default: solver.threads of the scenario, 0 = all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Run the verification suite and write its JSON report.
+    Verify {
+        /// Report path.
+        #[arg(long, default_value = "target/verify/fdm.json")]
+        out: PathBuf,
+    },
+    /// Zone-steps per second of the paper's block at 1 and 2 threads.
+    Bench {
+        /// Steps per measurement.
+        #[arg(long, default_value_t = 400)]
+        steps: u64,
+        /// Scenario of the block (default scenarios/fdm/paper-block.toml).
+        #[arg(long, default_value = "scenarios/fdm/paper-block.toml")]
+        scenario: PathBuf,
+    },
+    /// Mesh-refinement study (error against zone size) for Flamant and the P-wave speed.
+    Refine,
+}
+
+fn exit_code(e: &anyhow::Error) -> u8 {
+    match e.downcast_ref::<FdmError>() {
+        Some(FdmError::Scenario { .. } | FdmError::Parse(_) | FdmError::TimeStep { .. } | FdmError::UnknownGroup(_) | FdmError::Input(_)) => 2,
+        Some(FdmError::Io { .. } | FdmError::Record(_)) => 3,
+        Some(FdmError::NonFinite { .. } | FdmError::NotConverged { .. }) => 4,
+        None => 5,
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let res = match cli.cmd {
+        Cmd::Run { scenario, out, threads } => run(&scenario, out, threads),
+        Cmd::Verify { out } => verify(&out),
+        Cmd::Bench { steps, scenario } => bench(&scenario, steps),
+        Cmd::Refine => refine(),
+    };
+    match res {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("fdm-server: error: {e:#}");
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the thread pool")
+}
+
+fn run(path: &PathBuf, out: Option<PathBuf>, threads: Option<usize>) -> anyhow::Result<u8> {
+    let checked = fdm::scenario::Scenario::read(path)
+        .and_then(|s| s.check())
+        .map_err(anyhow::Error::from)
+        .with_context(|| format!("scenario {}", path.display()))?;
+    let threads = threads.unwrap_or(checked.scenario.solver.threads);
+    let pool = pool(threads)?;
+    let name = checked.scenario.name.clone();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let summary = pool.install(|| {
+        fdm::run::run(
+            &checked,
+            out.as_deref(),
+            &mut |msg| eprintln!("{msg}"),
+            &mut |k, total| {
+                let b = bar.get_or_insert_with(|| record::progress::bar(total, &name));
+                b.set_position(k);
+            },
+        )
+    });
+    if let Some(b) = bar {
+        b.finish();
+    }
+    let summary = summary.map_err(anyhow::Error::from).with_context(|| format!("scenario {}", path.display()))?;
+    for f in &summary.files {
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(0)
+}
+
+fn verify(out: &PathBuf) -> anyhow::Result<u8> {
+    let t = Instant::now();
+    let mut report = record::Report::new("fdm");
+    let cases = fdm::verify::all_cases()?;
+    for c in cases {
+        report.push(c);
+    }
+    print!("{}", report.table());
+    report.write_json(out).with_context(|| format!("writing {}", out.display()))?;
+    eprintln!("wrote {} ({:.1} s)", out.display(), t.elapsed().as_secs_f64());
+    Ok(if report.all_pass() { 0 } else { 1 })
+}
+
+fn bench(path: &PathBuf, steps: u64) -> anyhow::Result<u8> {
+    let checked = fdm::scenario::Scenario::read(path)
+        .and_then(|s| s.check())
+        .map_err(anyhow::Error::from)
+        .with_context(|| format!("scenario {}", path.display()))?;
+    // the dynamic stage's configuration without the geostatic solve: speed does not depend on
+    // the stress values of elastic zones
+    let mut sc = checked.clone();
+    sc.scenario.geostatic.enabled = Some(false);
+    for m in sc.materials.iter_mut() {
+        m.modulus_law = None;
+    }
+    let prepared = fdm::run::prepare(&sc, &mut |_| {})?;
+    let zones = prepared.model.grid.n_zones();
+    println!(
+        "paper block: {zones} zones, {} grid points, dt {:.3e} s, {steps} steps per run, mode {:?}, damping {:?}",
+        prepared.model.grid.n_gp(),
+        prepared.dt,
+        prepared.model.mode,
+        prepared.model.damping
+    );
+    for threads in [1usize, 2] {
+        let mut m = prepared.model.clone();
+        let dt = prepared.dt;
+        let wall = pool(threads)?.install(|| {
+            for _ in 0..20 {
+                m.step(dt);
+            }
+            m.timers = Default::default();
+            let t = Instant::now();
+            for _ in 0..steps {
+                m.step(dt);
+            }
+            t.elapsed().as_secs_f64()
+        });
+        let rate = zones as f64 * steps as f64 / wall;
+        let tot = m.timers.total().as_secs_f64();
+        let parts: Vec<String> = Stage::ALL
+            .iter()
+            .map(|s| format!("{} {:.1} ns", s.name(), 1e9 * m.timers.stage[*s as usize].as_secs_f64() / (zones as f64 * steps as f64)))
+            .collect();
+        println!(
+            "threads {threads}: {:.2} M zone-steps/s ({:.1} ns per zone-step; {}; timed {:.0} % of wall)",
+            rate / 1e6,
+            1e9 / rate,
+            parts.join(", "),
+            100.0 * tot / wall
+        );
+    }
+    Ok(0)
+}
+
+fn refine() -> anyhow::Result<u8> {
+    println!("| case | zone size (m) | value | reference | rel. error |");
+    println!("|---|---|---|---|---|");
+    for dx in [0.2, 0.1, 0.05] {
+        for c in fdm::verify::flamant_cases(dx)? {
+            println!("| {} | {dx} | {:.1} | {:.1} | {:.4} |", c.name, c.value, c.reference, c.rel_error);
+        }
+    }
+    for dy in [0.4, 0.2, 0.1, 0.05] {
+        let c = fdm::verify::pwave_speed(dy)?;
+        println!("| {} | {dy} | {:.3} | {:.3} | {:.5} |", c.name, c.value, c.reference, c.rel_error);
+    }
+    for dx in [0.4, 0.2, 0.1] {
+        let c = fdm::verify::rayleigh_wave_speed(dx)?;
+        println!("| {} | {dx} | {:.3} | {:.3} | {:.5} |", c.name, c.value, c.reference, c.rel_error);
+    }
+    Ok(0)
+}

@@ -18,6 +18,8 @@ pub mod kernel;
 pub mod material;
 pub mod mesh;
 pub mod model;
+pub mod run;
+pub mod scenario;
 pub mod verify;
 
 pub use material::{Elastic, MohrCoulomb, PressurePower, Stress};

@@ -4,9 +4,10 @@
 
 use record::Case;
 
-use crate::material::{mean_pressure, Elastic, PressurePower};
+use crate::material::{Elastic, PressurePower};
 use crate::mesh::{Grid, LayerSpec};
 use crate::model::{Damping, Material, Model, StrainMode, TimeFn, FIX_X, FIX_Y};
+use crate::scenario::geostatic_p_top;
 use crate::FdmError;
 
 /// Standard gravity used by the paper's overburden (101,632 Pa at the subgrade base needs 9.81).
@@ -323,20 +324,6 @@ pub fn paper_layers() -> (Vec<LayerSpec>, Vec<Material>) {
     (layers, mats)
 }
 
-/// Mean pressure at the top of a layer of the closed-form geostatic state of a laterally
-/// constrained elastic stack: sigma_v = g sum(rho h) above, sigma_h = K0 sigma_v with
-/// K0 = nu / (1 - nu), sigma_zz = nu (sigma_h + sigma_v), p = (sigma_v + sigma_h + sigma_zz) / 3,
-/// with nu of the layer itself. This is how E0 of Eq. (8) is chosen.
-pub fn geostatic_p_top(layers: &[LayerSpec], mats: &[Material], layer: usize, g: f64) -> f64 {
-    let sv: f64 = layers[..layer]
-        .iter()
-        .map(|l| mats[l.material].density * g * l.thickness)
-        .sum();
-    let nu = mats[layers[layer].material].poisson;
-    let k0 = nu / (1.0 - nu);
-    sv * (1.0 + k0) * (1.0 + nu) / 3.0
-}
-
 /// Geostatic stage of the paper's layered column: fixed bottom, rollers on the sides, gravity,
 /// local damping to an unbalanced ratio of 1e-7, then the foundation modulus law. Returns
 /// (sigma_yy at the base of the subgrade body, E in the top zone row of the foundation).
@@ -364,7 +351,6 @@ pub fn geostatic_column() -> Result<(f64, f64), FdmError> {
     debug_assert_eq!(laws.len(), 1);
     let top_foundation_row = 87;
     let e_top = m.zone_elastic[top_foundation_row * nx].young();
-    let _ = mean_pressure;
     Ok((syy, e_top))
 }
 

@@ -1,0 +1,366 @@
+//! A standalone run of a scenario: build, geostatic stage, dynamic stage, outputs.
+//!
+//! 1. Geostatic stage (when gravity is on): supports in place of the viscous boundaries (fixed
+//!    base, rollers on the sides), FLAC's local damping until the unbalanced-force ratio is below
+//!    `geostatic.ratio`; then the modulus law of Eq. (8) where a material has one, and motion reset
+//!    (displacements, velocities, time to zero; stresses kept).
+//! 2. Dynamic stage: supports that become viscous-spring boundaries are replaced by their static
+//!    reactions (constant forces) plus the springs and dashpots of Eq. (9)-(10); Rayleigh damping
+//!    (Eq. 11-13); loads; histories at probes (HDF5) and snapshots (VTU/PVD) at the scenario's
+//!    intervals, written as the run goes so an interrupted run leaves valid files.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use record::{CellKind, Field, HistoryWriter, Piece, PvdSeries};
+
+use crate::model::{Damping, Model, PointLoad, FIX_X, FIX_Y};
+use crate::scenario::{geostatic_p_top, BoundaryKind, Checked, Probe};
+use crate::FdmError;
+
+/// What a run did.
+#[derive(Clone, Debug, Default)]
+pub struct Summary {
+    /// Steps of the geostatic stage.
+    pub static_steps: u64,
+    /// Steps of the dynamic stage.
+    pub dynamic_steps: u64,
+    /// Time step of the dynamic stage, s.
+    pub dt: f64,
+    /// Its stable limit, s.
+    pub dt_limit: f64,
+    /// E0 of each modulus law applied: (material name, E0 in Pa).
+    pub e0: Vec<(String, f64)>,
+    /// Wall time of the dynamic stage, s.
+    pub wall: f64,
+    /// Zones.
+    pub zones: usize,
+    /// Output files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// A model after the geostatic stage, with the dynamic stage's boundaries, damping and loads set.
+pub struct Prepared {
+    /// The model.
+    pub model: Model,
+    /// Dynamic time step, s.
+    pub dt: f64,
+    /// Its stable limit, s.
+    pub dt_limit: f64,
+    /// Probes.
+    pub probes: Vec<Probe>,
+    /// Geostatic steps.
+    pub static_steps: u64,
+    /// E0 per modulus law.
+    pub e0: Vec<(String, f64)>,
+}
+
+fn fixity(kind: BoundaryKind, normal_bit: u8, dynamic: bool) -> u8 {
+    match kind {
+        BoundaryKind::Free => 0,
+        BoundaryKind::Fixed => FIX_X | FIX_Y,
+        BoundaryKind::Roller => normal_bit,
+        BoundaryKind::Viscous if dynamic => 0,
+        // during the geostatic stage a viscous base is fixed and viscous sides are rollers
+        BoundaryKind::Viscous => {
+            if normal_bit == FIX_Y {
+                FIX_X | FIX_Y
+            } else {
+                FIX_X
+            }
+        }
+    }
+}
+
+const SIDES: [(&str, u8, [f64; 2]); 4] = [
+    ("bottom", FIX_Y, [0.0, -1.0]),
+    ("left", FIX_X, [-1.0, 0.0]),
+    ("right", FIX_X, [1.0, 0.0]),
+    ("top", FIX_Y, [0.0, 1.0]),
+];
+
+fn fixities(c: &Checked, m: &Model, dynamic: bool) -> Vec<u8> {
+    let mut fix = vec![0u8; m.grid.n_gp()];
+    for (k, (name, bit, _)) in SIDES.iter().enumerate() {
+        let f = fixity(c.sides[k], *bit, dynamic);
+        for &n in &m.grid.groups[*name] {
+            fix[n as usize] |= f;
+        }
+    }
+    fix
+}
+
+/// Builds the model and runs the geostatic stage; sets the dynamic stage's conditions.
+pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmError> {
+    let s = &c.scenario;
+    let mut m = c.model();
+    let probes = c.probes(&m.grid)?;
+    let gravity_on = s.gravity.g[0] != 0.0 || s.gravity.g[1] != 0.0;
+    let geostatic = s.geostatic.enabled.unwrap_or(gravity_on);
+    let has_law = c.materials.iter().any(|m| m.modulus_law.is_some());
+    if has_law && !(geostatic && gravity_on) {
+        return Err(FdmError::Scenario {
+            path: "materials[].modulus_law".into(),
+            msg: "the modulus law of Eq. (8) needs the geostatic stage with gravity".into(),
+        });
+    }
+    m.fix = fixities(c, &m, false);
+    let mut static_steps = 0;
+    let mut e0 = Vec::new();
+    if geostatic {
+        let dt = 0.9 * m.stable_dt();
+        log(&format!(
+            "geostatic stage: {} zones, dt {dt:.3e} s, local damping {}, ratio {:e}",
+            m.grid.n_zones(),
+            s.geostatic.local_damping,
+            s.geostatic.ratio
+        ));
+        let t = Instant::now();
+        static_steps = m.solve_static(dt, s.geostatic.local_damping, s.geostatic.ratio, s.geostatic.max_steps)?;
+        log(&format!(
+            "geostatic stage: equilibrium after {static_steps} steps ({:.1} s), ratio {:.2e}",
+            t.elapsed().as_secs_f64(),
+            m.unbalanced_ratio()
+        ));
+        let g = (s.gravity.g[0].powi(2) + s.gravity.g[1].powi(2)).sqrt();
+        let laws = m.apply_modulus_laws(|mi| {
+            let li = c.layers.iter().position(|l| l.material == mi).unwrap_or(0);
+            geostatic_p_top(&c.layers, &c.materials, li, g)
+        });
+        for (mi, v) in laws {
+            log(&format!("modulus law of {}: E0 = {v:.4e} Pa (E = e_top at the layer top)", c.materials[mi].name));
+            e0.push((c.materials[mi].name.clone(), v));
+        }
+    }
+    m.reset_motion();
+    // dynamic boundaries: supports that go away leave their reactions as constant forces
+    let fix_dyn = fixities(c, &m, true);
+    for n in 0..m.grid.n_gp() {
+        for (i, bit) in [FIX_X, FIX_Y].iter().enumerate() {
+            if m.fix[n] & bit != 0 && fix_dyn[n] & bit == 0 {
+                m.applied[n][i] -= m.force[n][i];
+            }
+        }
+    }
+    m.fix = fix_dyn;
+    let b = &s.boundaries;
+    let bounds = m.grid.bounds();
+    let (width, height) = (bounds[2] - bounds[0], bounds[3] - bounds[1]);
+    for (k, (name, _, normal)) in SIDES.iter().enumerate() {
+        if c.sides[k] == BoundaryKind::Viscous {
+            let r = b.source_distance.unwrap_or(if *name == "bottom" || *name == "top" { height } else { 0.5 * width });
+            m.add_viscous_boundary(name, *normal, b.alpha_n, b.alpha_t, r)?;
+        }
+    }
+    if s.damping.ratio > 0.0 {
+        m.damping = Damping::rayleigh(s.damping.ratio, s.damping.frequency.unwrap_or(1.0));
+    }
+    for (i, l) in s.loads.iter().enumerate() {
+        let time = c.loads[i];
+        match l.kind.as_str() {
+            "point" => {
+                let at = l.at.expect("checked");
+                let gp = m.grid.nearest_gp(at);
+                m.loads.push(PointLoad { gp, force: l.force.expect("checked"), time });
+            }
+            _ => {
+                let group = l.group.clone().unwrap_or_else(|| "top".into());
+                let n = m.add_traction(&group, l.range.expect("checked"), l.traction.expect("checked"), time)?;
+                if n == 0 {
+                    return Err(FdmError::Scenario {
+                        path: format!("loads[{i}].range"),
+                        msg: format!("{:?} covers no part of the {group} boundary", l.range),
+                    });
+                }
+            }
+        }
+    }
+    let dt_limit = m.stable_dt();
+    let dt = match s.solver.dt {
+        Some(dt) => {
+            if dt > dt_limit {
+                return Err(FdmError::Scenario {
+                    path: "solver.dt".into(),
+                    msg: format!("{dt:e} s is above the stable limit {dt_limit:e} s"),
+                });
+            }
+            dt
+        }
+        None => s.solver.safety * dt_limit,
+    };
+    m.check_dt(dt)?;
+    m.timers = Default::default();
+    Ok(Prepared { model: m, dt, dt_limit, probes, static_steps, e0 })
+}
+
+/// History channels of the probes: per probe ux, uy, vx, vy, ax, ay (grid point) and sxx, syy,
+/// sxy, szz (zone).
+pub fn probe_channels(probes: &[Probe]) -> Vec<(String, &'static str)> {
+    let mut ch = Vec::new();
+    for p in probes {
+        for (q, u) in [
+            ("ux", "m"),
+            ("uy", "m"),
+            ("vx", "m/s"),
+            ("vy", "m/s"),
+            ("ax", "m/s2"),
+            ("ay", "m/s2"),
+            ("sxx", "Pa"),
+            ("syy", "Pa"),
+            ("sxy", "Pa"),
+            ("szz", "Pa"),
+        ] {
+            ch.push((format!("{}.{q}", p.name), u));
+        }
+    }
+    ch
+}
+
+/// Values of [`probe_channels`] now.
+pub fn probe_values(m: &Model, probes: &[Probe], out: &mut Vec<f64>) {
+    out.clear();
+    for p in probes {
+        let n = p.gp as usize;
+        out.extend_from_slice(&[m.u[n][0], m.u[n][1], m.v[n][0], m.v[n][1], m.acc[n][0], m.acc[n][1]]);
+        let s = m.zone_stress(p.zone as usize);
+        out.extend_from_slice(&[s[0], s[1], s[2], s[3]]);
+    }
+}
+
+/// A ParaView piece of the current state: deformed grid, displacement and velocity vectors at grid
+/// points, zone stresses and material index per zone.
+pub fn snapshot(m: &Model) -> Piece {
+    let nz = m.grid.n_zones();
+    let points = (0..m.grid.n_gp()).map(|n| m.x_current(n)).collect();
+    let cells = m.grid.zones.iter().flat_map(|z| z.iter().copied()).collect();
+    let mut comp = vec![Vec::with_capacity(nz); 4];
+    for z in 0..nz {
+        let s = m.zone_stress(z);
+        for k in 0..4 {
+            comp[k].push(s[k]);
+        }
+    }
+    let [sxx, syy, sxy, szz]: [Vec<f64>; 4] = comp.try_into().expect("four components");
+    Piece {
+        points,
+        kind: CellKind::Quad,
+        cells,
+        point_data: vec![Field::vector2("displacement", &m.u), Field::vector2("velocity", &m.v)],
+        cell_data: vec![
+            Field::scalar("sxx", sxx),
+            Field::scalar("syy", syy),
+            Field::scalar("sxy", sxy),
+            Field::scalar("szz", szz),
+            Field::scalar("material", m.grid.zone_material.iter().map(|&x| x as f64).collect()),
+        ],
+    }
+}
+
+/// Runs a checked scenario: geostatic stage, dynamic stage with outputs in `out_dir`
+/// (default `output.dir` or `out/NAME`). `progress` is called with (steps done, total).
+pub fn run(
+    c: &Checked,
+    out_dir: Option<&Path>,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Summary, FdmError> {
+    let s = &c.scenario;
+    let mut p = prepare(c, log)?;
+    let dir = out_dir
+        .map(|d| d.to_path_buf())
+        .unwrap_or_else(|| PathBuf::from(s.output.dir.clone().unwrap_or_else(|| format!("out/{}", s.name))));
+    let dt = p.dt;
+    let total = (s.solver.duration / dt).ceil() as u64;
+    log(&format!(
+        "dynamic stage: {} zones, dt {dt:.3e} s (stable limit {:.3e} s), {total} steps to {} s",
+        p.model.grid.n_zones(),
+        p.dt_limit,
+        s.solver.duration
+    ));
+    let mut files = Vec::new();
+    let chans = probe_channels(&p.probes);
+    let mut hist = if p.probes.is_empty() {
+        None
+    } else {
+        let path = dir.join(format!("{}_history.h5", s.name));
+        let refs: Vec<(&str, &str)> = chans.iter().map(|(a, b)| (a.as_str(), *b)).collect();
+        let mut h = HistoryWriter::create(&path, &refs)?;
+        h.set_attr("scenario", &s.name)?;
+        h.set_attr("solver", "fdm (FLAC-style explicit finite differences)")?;
+        h.set_attr("dt", &format!("{dt:e}"))?;
+        files.push(path);
+        Some(h)
+    };
+    let hist_every = s.output.history_interval.map(|h| ((h / dt).round() as u64).max(1)).unwrap_or(1);
+    let snap_every = if s.output.snapshot_interval > 0.0 {
+        ((s.output.snapshot_interval / dt).round() as u64).max(1)
+    } else {
+        0
+    };
+    let mut pvd = if snap_every > 0 {
+        let mut series = PvdSeries::new(&dir, &s.name)?;
+        series.add(0.0, &snapshot(&p.model))?;
+        files.push(series.pvd_path());
+        Some(series)
+    } else {
+        None
+    };
+    let mut vals = Vec::new();
+    if let Some(h) = hist.as_mut() {
+        probe_values(&p.model, &p.probes, &mut vals);
+        h.append(0.0, &vals)?;
+    }
+    let t0 = Instant::now();
+    let flush_every = (total / 100).max(1);
+    for k in 1..=total {
+        p.model.step(dt);
+        if k % 1000 == 0 || k == total {
+            p.model.check_finite()?;
+        }
+        if let Some(h) = hist.as_mut() {
+            if k % hist_every == 0 || k == total {
+                probe_values(&p.model, &p.probes, &mut vals);
+                h.append(p.model.time, &vals)?;
+            }
+            if k % flush_every == 0 {
+                h.flush()?;
+            }
+        }
+        if let Some(series) = pvd.as_mut() {
+            if k % snap_every == 0 {
+                series.add(p.model.time, &snapshot(&p.model))?;
+            }
+        }
+        if k % 64 == 0 || k == total {
+            progress(k, total);
+        }
+    }
+    if let Some(h) = hist {
+        h.finish()?;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let zones = p.model.grid.n_zones();
+    if total > 0 {
+        log(&format!(
+            "dynamic stage: {total} steps in {wall:.2} s, {:.2} M zone-steps/s",
+            (zones as f64 * total as f64) / wall / 1e6
+        ));
+        let tm = &p.model.timers;
+        let tot = tm.total().as_secs_f64().max(1e-12);
+        let parts: Vec<String> = crate::model::Stage::ALL
+            .iter()
+            .map(|st| format!("{} {:.0} %", st.name(), 100.0 * tm.stage[*st as usize].as_secs_f64() / tot))
+            .collect();
+        log(&format!("stage times: {}", parts.join(", ")));
+    }
+    Ok(Summary {
+        static_steps: p.static_steps,
+        dynamic_steps: total,
+        dt,
+        dt_limit: p.dt_limit,
+        e0: p.e0,
+        wall,
+        zones,
+        files,
+    })
+}
