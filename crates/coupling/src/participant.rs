@@ -630,3 +630,26 @@ pub fn run_in_process<F: FdmSide + Send + ?Sized, D: DemSide + ?Sized>(
         (f, d)
     })
 }
+
+/// A fresh run token: 32 hex digits from the operating system's random source. The launcher
+/// makes one per run and hands it to both sides (DESIGN.md), e.g. in an environment variable.
+pub fn random_token() -> std::io::Result<String> {
+    use std::io::Read;
+    let mut b = [0u8; 16];
+    std::fs::File::open("/dev/urandom")?.read_exact(&mut b)?;
+    Ok(b.iter().map(|x| format!("{x:02x}")).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn tokens_differ_and_are_hex() {
+        let (a, b) = (
+            super::random_token().unwrap(),
+            super::random_token().unwrap(),
+        );
+        assert_eq!(a.len(), 32);
+        assert!(a.bytes().all(|c| c.is_ascii_hexdigit()));
+        assert_ne!(a, b);
+    }
+}

@@ -312,3 +312,69 @@ fn python_client_with_wrong_dt_is_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("time step mismatch"), "{err}");
 }
+
+/// A peer process killed mid-run (SIGKILL of the Python server): our DEM client stops within
+/// its timeout with an error that names the step and says the peer is gone.
+#[test]
+fn killed_python_server_is_reported_with_the_step() {
+    if !have_python() {
+        return;
+    }
+    let dt = 2e-5;
+    let (bed_ref, mut block) = damped(dt);
+    let out = tmp("winkler-killed.txt");
+    let (mut guard, port) = spawn_winkler(&bed_ref, 10_000_000, &out);
+    let (_, cd) = cfgs(dt);
+    let addr = format!("127.0.0.1:{port}").parse().unwrap();
+    let t0 = std::time::Instant::now();
+    let e = std::thread::scope(|s| {
+        let h = s.spawn(|| connect_and_run_dem(addr, &opts(), &mut block, &cd));
+        std::thread::sleep(Duration::from_millis(500));
+        guard.0.as_mut().unwrap().kill().unwrap();
+        h.join().unwrap()
+    })
+    .unwrap_err();
+    let msg = e.to_string();
+    println!("after the kill: {msg}");
+    assert!(e.step().unwrap() > 0, "{msg}");
+    assert!(msg.contains("closed"), "{msg}");
+    assert!(t0.elapsed() < Duration::from_secs(10));
+}
+
+/// The Python client killed mid-run: our FDM server stops naming the step.
+#[test]
+fn killed_python_client_is_reported_with_the_step() {
+    if !have_python() {
+        return;
+    }
+    let dt = 2e-5;
+    let server = TcpServer::bind("127.0.0.1:0".parse().unwrap(), opts()).unwrap();
+    let port = server.local_addr().unwrap().port();
+    let child = Command::new("python3")
+        .arg(standins().join("pressure_client.py"))
+        .args(["--server", &format!("127.0.0.1:{port}"), "--token", TOKEN])
+        .args([
+            "--dt",
+            &format!("{dt:e}"),
+            "--thickness",
+            &format!("{THICKNESS:e}"),
+        ])
+        .args(["--pressure", "1e3"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut guard = Guard(Some(child));
+    let (mut bed, _) = damped(dt);
+    let (cf, _) = cfgs(dt);
+    let e = std::thread::scope(|s| {
+        let h = s.spawn(|| serve_fdm_tcp(&server, &mut bed, &cf, &sched(10_000_000)));
+        std::thread::sleep(Duration::from_millis(800));
+        guard.0.as_mut().unwrap().kill().unwrap();
+        h.join().unwrap()
+    })
+    .unwrap_err();
+    let msg = e.to_string();
+    println!("after the kill: {msg}");
+    assert!(e.step().unwrap() > 0 && msg.contains("closed"), "{msg}");
+}
