@@ -328,7 +328,9 @@ fn motion_of(path: &str, s: &str) -> Result<Motion, DemError> {
         "free" => Ok(Motion::free()),
         "fixed" => Ok(Motion::fixed()),
         "pinned" => Ok(Motion::pinned()),
-        _ => Err(DemError::Scenario(format!("{path} = \"{s}\": allowed \"free\", \"fixed\", \"pinned\""))),
+        _ => Err(DemError::Scenario(format!(
+            "{path} = \"{s}\": allowed \"free\", \"fixed\", \"pinned\""
+        ))),
     }
 }
 
@@ -364,7 +366,11 @@ impl Scenario {
                 .iter()
                 .position(|n| n == name)
                 .map(|p| p as u16)
-                .ok_or_else(|| DemError::Scenario(format!("{path} = \"{name}\": no material of that name (known: {names:?})")))
+                .ok_or_else(|| {
+                    DemError::Scenario(format!(
+                        "{path} = \"{name}\": no material of that name (known: {names:?})"
+                    ))
+                })
         };
         let mut walls = Vec::new();
         for (k, s) in self.walls.iter().enumerate() {
@@ -402,7 +408,15 @@ impl Scenario {
                 }
             };
             let id = w
-                .add_wall(s.from, s.to, s.kn, s.ks, s.friction, [s.damping_normal, s.damping_shear], motion)
+                .add_wall(
+                    s.from,
+                    s.to,
+                    s.kn,
+                    s.ks,
+                    s.friction,
+                    [s.damping_normal, s.damping_shear],
+                    motion,
+                )
                 .map_err(|e| rename(e, "walls[", &format!("walls[{k}] ({})", s.name)))?;
             walls.push((s.name.clone(), id.0 as usize));
         }
@@ -411,16 +425,27 @@ impl Scenario {
             let m = mat_of(&format!("{p}.material"), &l.material)?;
             positive(&format!("{p}.thickness"), l.thickness)?;
             positive(&format!("{p}.radius_min"), l.radius_min)?;
-            in_range(&format!("{p}.radius_max"), l.radius_max, l.radius_min, 0.5 * l.spacing)?;
+            in_range(
+                &format!("{p}.radius_max"),
+                l.radius_max,
+                l.radius_min,
+                0.5 * l.spacing,
+            )?;
             if l.nx * l.ny > 5_000_000 {
-                return Err(DemError::Scenario(format!("{p}: nx * ny = {} disks: allowed up to 5e6", l.nx * l.ny)));
+                return Err(DemError::Scenario(format!(
+                    "{p}: nx * ny = {} disks: allowed up to 5e6",
+                    l.nx * l.ny
+                )));
             }
             let mut seed = l.seed;
             for j in 0..l.ny {
                 for i in 0..l.nx {
                     let rr = l.radius_min + (l.radius_max - l.radius_min) * splitmix(&mut seed);
                     w.add_disk(
-                        [l.origin[0] + i as f64 * l.spacing, l.origin[1] + j as f64 * l.spacing],
+                        [
+                            l.origin[0] + i as f64 * l.spacing,
+                            l.origin[1] + j as f64 * l.spacing,
+                        ],
                         rr,
                         m,
                         l.thickness,
@@ -435,7 +460,11 @@ impl Scenario {
             let m = mat_of(&format!("{p}.material"), &c.material)?;
             let disks: Vec<([f64; 2], f64)> = match c.preset.as_deref() {
                 Some("sleeper") => sleeper_disks(c.position[0], c.position[1]),
-                Some(other) => return Err(DemError::Scenario(format!("{p}.preset = \"{other}\": allowed \"sleeper\""))),
+                Some(other) => {
+                    return Err(DemError::Scenario(format!(
+                        "{p}.preset = \"{other}\": allowed \"sleeper\""
+                    )))
+                }
                 None => c.disks.iter().map(|d| ([d[0], d[1]], d[2])).collect(),
             };
             if disks.is_empty() {
@@ -445,7 +474,12 @@ impl Scenario {
                 positive(&format!("{p}.disks[{i}] radius"), d.1)?;
             }
             positive(&format!("{p}.thickness"), c.thickness)?;
-            let b = w.add_clump(&disks, m, c.thickness, motion_of(&format!("{p}.motion"), &c.motion)?)?;
+            let b = w.add_clump(
+                &disks,
+                m,
+                c.thickness,
+                motion_of(&format!("{p}.motion"), &c.motion)?,
+            )?;
             clumps.push((c.name.clone(), b.0 as usize));
         }
         for (k, c) in self.clusters.iter().enumerate() {
@@ -497,7 +531,9 @@ impl Scenario {
                     .iter()
                     .find(|c| &c.0 == name)
                     .map(|c| c.1)
-                    .ok_or_else(|| DemError::Scenario(format!("{p}.clump = \"{name}\": no clump of that name")))?,
+                    .ok_or_else(|| {
+                        DemError::Scenario(format!("{p}.clump = \"{name}\": no clump of that name"))
+                    })?,
                 (None, Some(d)) => {
                     let disk = *rail_ids.get(d).ok_or_else(|| DemError::Value {
                         path: format!("{p}.rail_disk"),
@@ -506,7 +542,11 @@ impl Scenario {
                     })?;
                     w.disks.body[disk as usize] as usize
                 }
-                _ => return Err(DemError::Scenario(format!("{p}: give exactly one of `clump`, `rail_disk`"))),
+                _ => {
+                    return Err(DemError::Scenario(format!(
+                        "{p}: give exactly one of `clump`, `rail_disk`"
+                    )))
+                }
             };
             w.bodies.applied[b] = pl.force;
         }
@@ -571,12 +611,20 @@ impl Scenario {
 
 fn rename(e: DemError, from: &str, to: &str) -> DemError {
     match e {
-        DemError::Value { path, value, allowed } => {
+        DemError::Value {
+            path,
+            value,
+            allowed,
+        } => {
             let path = match path.find(']') {
                 Some(p) if path.starts_with(from) => format!("{to}{}", &path[p + 1..]),
                 _ => path,
             };
-            DemError::Value { path, value, allowed }
+            DemError::Value {
+                path,
+                value,
+                allowed,
+            }
         }
         e => e,
     }

@@ -539,8 +539,7 @@ pub fn splitmix(state: &mut u64) -> f64 {
     ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// A box of `nx` x `ny` disks (radii 4 to 6 mm, seeded) on a square lattice with small
-/// gaps, frictionless side walls and a frictional floor. Returns the world and the floor id.
+/// A box of `nx` x `ny` disks (radii 4 to 6 mm, seeded) in columns of touching disks, frictionless side walls and a frictional floor. Returns the world and the floor id.
 pub fn box_of_disks(
     nx: usize,
     ny: usize,
@@ -556,16 +555,19 @@ pub fn box_of_disks(
     let a = 0.0125;
     let width = nx as f64 * a;
     let mut s = seed;
-    for j in 0..ny {
-        for i in 0..nx {
+    // columns of touching disks (gap 10 um), so the bed starts nearly in place
+    let mut top = vec![0.0; nx];
+    for _ in 0..ny {
+        for (i, t) in top.iter_mut().enumerate() {
             let r = 0.004 + 0.002 * splitmix(&mut s);
             w.add_disk(
-                [(i as f64 + 0.5) * a, (j as f64 + 0.5) * a],
+                [(i as f64 + 0.5) * a, *t + r + 1e-5],
                 r,
                 m,
                 1.0,
                 Motion::free(),
             )?;
+            *t += 2.0 * r + 1e-5;
         }
     }
     let h = 4.0 * ny as f64 * a;
@@ -600,7 +602,8 @@ pub fn box_of_disks(
 }
 
 /// 5,000 disks settled in a box: vertical floor force over total weight (frictionless side
-/// walls, so no Janssen arching onto them), averaged over the last 2,000 steps.
+/// walls, so no Janssen arching onto them), averaged over the last 2,000 steps of 0.4 s
+/// with PFC local damping 0.7.
 pub fn settled_base_force() -> Result<CaseResult, DemError> {
     let (mut w, floor) = box_of_disks(50, 100, 3e7, 7)?;
     let mut p = StepParams {
@@ -609,9 +612,9 @@ pub fn settled_base_force() -> Result<CaseResult, DemError> {
         skin: 1e-3,
         ..StepParams::default()
     };
-    p.dt = 0.25 * stable_dt(&w, p.skin);
+    p.dt = 0.4 * stable_dt(&w, p.skin);
     let mut pipe = DemPipeline::new();
-    let steps = (1.2 / p.dt) as u64;
+    let steps = (0.4 / p.dt) as u64;
     let mut sum = 0.0;
     let mut cnt = 0.0;
     for k in 0..steps {

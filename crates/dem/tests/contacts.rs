@@ -1,0 +1,133 @@
+//! Invariants of the contact kernels and the pipeline.
+
+use dem::law::{linear_slip_disks, Kin};
+use dem::world::{DiskContact, NONE};
+use dem::{DemPipeline, DemWorld, Material, Motion, StepParams, WallMotion};
+
+/// Newton's third law about the contact: forces equal and opposite, and the torques about
+/// the two centres balance the moment of the force pair, for many seeded configurations.
+#[test]
+fn forces_equal_and_opposite_and_moments_balance() {
+    let mut s = 3u64;
+    for _ in 0..1000 {
+        let mut rnd = || dem::verify::splitmix(&mut s) - 0.5;
+        let xi = [rnd() * 0.01, rnd() * 0.01];
+        let ang = rnd() * 6.0;
+        let ri = 0.005 + 0.002 * rnd();
+        let rj = 0.005 + 0.002 * rnd();
+        let d = (ri + rj) * (1.0 - 0.01 * (rnd() + 0.5));
+        let xj = [xi[0] + d * ang.cos(), xi[1] + d * ang.sin()];
+        let ki = Kin {
+            x: xi,
+            v: [rnd(), rnd()],
+            w: 100.0 * rnd(),
+        };
+        let kj = Kin {
+            x: xj,
+            v: [rnd(), rnd()],
+            w: 100.0 * rnd(),
+        };
+        let mut c = DiskContact {
+            i: 0,
+            j: 1,
+            bond: NONE,
+            kn: 3e8,
+            ks: 3e8,
+            mu: 0.7,
+            cn: 100.0,
+            cs: 50.0,
+            fs: 1e3 * rnd(),
+            f: [0.0; 2],
+            tq: [0.0; 2],
+        };
+        linear_slip_disks(&mut c, xi, ri, &ki, xj, rj, &kj, 1e-6, false, None);
+        // both torques come from one force at one point: tq_i + tq_j = (x_i - x_j) x f_j
+        let m_pair = (xi[0] - xj[0]) * c.f[1] - (xi[1] - xj[1]) * c.f[0];
+        let sum = c.tq[0] + c.tq[1];
+        assert!(
+            (sum - m_pair).abs() <= 1e-9 * (c.f[0].abs() + c.f[1].abs()) * d,
+            "moments {sum} vs {m_pair}"
+        );
+        // shear force within the Coulomb cone of the elastic normal force
+        let fn_el = 3e8 * (ri + rj - d);
+        assert!(c.fs.abs() <= 0.7 * fn_el * (1.0 + 1e-9) + 1e-3);
+    }
+}
+
+/// A disk resting on a floor with a point force: equilibrium overlap = (m g + F) / kn.
+#[test]
+fn point_force_and_wall_equilibrium() {
+    let mut w = DemWorld::new();
+    let m = w.add_material(Material::ballast()).unwrap();
+    let b = w
+        .add_disk([0.0, 0.0049], 0.005, m, 1.0, Motion::free())
+        .unwrap();
+    w.add_wall(
+        [-0.1, 0.0],
+        [0.1, 0.0],
+        3e8,
+        3e8,
+        0.7,
+        [0.3, 0.3],
+        WallMotion::Fixed,
+    )
+    .unwrap();
+    w.set_applied_force(b, [0.0, -100.0]);
+    let p = StepParams {
+        dt: 1e-6,
+        local_damping: 0.7,
+        ..StepParams::default()
+    };
+    let mut pipe = DemPipeline::new();
+    for _ in 0..50_000 {
+        pipe.step(&p, &mut w).unwrap();
+    }
+    let mass = w.bodies.mass[0];
+    let expect = 0.005 - (mass * 9.81 + 100.0) / 3e8;
+    assert!(
+        (w.bodies.pos[0][1] - expect).abs() < 1e-10,
+        "{} vs {}",
+        w.bodies.pos[0][1],
+        expect
+    );
+    let contacts = w.wall_contacts(dem::WallId(0));
+    assert_eq!(contacts.len(), 1);
+    assert!((contacts[0].1[1] + mass * 9.81 + 100.0).abs() < 1e-6 * 100.0);
+}
+
+/// A contact bond holds two disks together under tension below its strength and breaks
+/// above it.
+#[test]
+fn contact_bond_breaks_at_strength() {
+    for (pull, breaks) in [(50.0, false), (150.0, true)] {
+        let mut w = DemWorld::new();
+        let m = w
+            .add_material(Material {
+                damping_normal: 0.7,
+                ..Material::ballast()
+            })
+            .unwrap();
+        let ids = w
+            .add_cluster(
+                &[([0.0, 0.0], 0.005), ([0.01, 0.0], 0.005)],
+                m,
+                1.0,
+                100.0,
+                100.0,
+            )
+            .unwrap();
+        w.bodies.motion[ids[0].0 as usize] = Motion::fixed();
+        w.set_applied_force(ids[1], [pull, 0.0]);
+        let p = StepParams {
+            dt: 1e-6,
+            gravity: [0.0, 0.0],
+            local_damping: 0.7,
+            ..StepParams::default()
+        };
+        let mut pipe = DemPipeline::new();
+        for _ in 0..20_000 {
+            pipe.step(&p, &mut w).unwrap();
+        }
+        assert_eq!(w.bonds.state[0].broken, breaks, "pull {pull}");
+    }
+}
