@@ -16,7 +16,7 @@ fn cfg() -> SideConfig {
     SideConfig::new("bench", 5e-7, 1.3, "bench-token")
 }
 
-fn mem(steps: u64) -> f64 {
+fn mem(steps: u64) -> (f64, Timings) {
     let (mut f, mut d) = (NullFdm::new(N_POINTS), NullDem::default());
     let sched = Schedule {
         end_step: steps,
@@ -32,12 +32,11 @@ fn mem(steps: u64) -> f64 {
         Duration::from_secs(30),
     );
     let dt = t0.elapsed().as_secs_f64();
-    a.unwrap();
     b.unwrap();
-    steps as f64 / dt
+    (steps as f64 / dt, a.unwrap().timings)
 }
 
-fn tcp(steps: u64) -> f64 {
+fn tcp(steps: u64) -> (f64, Timings) {
     let server = TcpServer::bind("127.0.0.1:0".parse().unwrap(), TcpOptions::default()).unwrap();
     let addr = server.local_addr().unwrap();
     let sched = Schedule {
@@ -47,13 +46,13 @@ fn tcp(steps: u64) -> f64 {
     let h = std::thread::spawn(move || {
         let mut f = NullFdm::new(N_POINTS);
         let t0 = Instant::now();
-        serve_fdm_tcp(&server, &mut f, &cfg(), &sched).unwrap();
-        t0.elapsed().as_secs_f64()
+        let s = serve_fdm_tcp(&server, &mut f, &cfg(), &sched).unwrap();
+        (t0.elapsed().as_secs_f64(), s.timings)
     });
     let mut d = NullDem::default();
     connect_and_run_dem(addr, &TcpOptions::default(), &mut d, &cfg()).unwrap();
-    let dt = h.join().unwrap();
-    steps as f64 / dt
+    let (dt, timings) = h.join().unwrap();
+    (steps as f64 / dt, timings)
 }
 
 fn codec(reps: u32) -> f64 {
@@ -94,14 +93,17 @@ fn main() {
         "codec (encode + decode StepState and StepForces): {:.2} us per round trip",
         codec(20_000)
     );
+    let us = |t: &Timings, d: std::time::Duration| d.as_secs_f64() / t.steps as f64 * 1e6;
     for run in 1..=3 {
-        println!(
-            "run {run}: in-memory channel: {:>8.0} round trips/s",
-            mem(steps)
-        );
-        println!(
-            "run {run}: loopback TCP:      {:>8.0} round trips/s",
-            tcp(steps)
-        );
+        for (name, (rate, t)) in [
+            ("in-memory channel", mem(steps)),
+            ("loopback TCP     ", tcp(steps)),
+        ] {
+            println!(
+                "run {run}: {name}: {rate:>8.0} round trips/s  (FDM side per step: wire {:.2} us, solver {:.2} us)",
+                us(&t, t.wire),
+                us(&t, t.solver)
+            );
+        }
     }
 }

@@ -39,6 +39,6 @@ pub use mapping::{segment_forces_to_points, SegmentContact};
 pub use participant::{
     checkpoint_tag, connect_and_run_dem, fdm_handshake, fdm_loop, listen_and_serve_fdm,
     random_token, run_dem, run_fdm, run_in_process, serve_fdm_tcp, DemSide, FdmSide, RunSummary,
-    Schedule, SideConfig,
+    Schedule, SideConfig, Timings,
 };
 pub use transport::{mem_pair, MemTransport, TcpOptions, TcpServer, TcpTransport, Transport};

@@ -135,6 +135,22 @@ pub struct RunSummary {
     pub end_step: u64,
     /// Checkpoints taken, in order.
     pub checkpoints: Vec<Checkpoint>,
+    /// Where this side's wall time of the stepping loop went.
+    pub timings: Timings,
+}
+
+/// Wall time of one side's stepping loop, split in two (STYLE: each stage timed). In the
+/// strict loop one step takes T = T_fdm + T_dem + T_comm; each side measures its own solver
+/// time, and `wire` includes waiting for the peer's solver, so the communication share of a
+/// coupled step is (fdm.wire - dem.solver) / (fdm.solver + fdm.wire).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// Inside the solver's calls (state, forces, advance; for the DEM also the mapping).
+    pub solver: Duration,
+    /// Sending and receiving the step's frames, including waiting for the peer.
+    pub wire: Duration,
+    /// Steps timed.
+    pub steps: u64,
 }
 
 fn kind_name(m: &Message) -> &'static str {
@@ -254,6 +270,7 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
     t.send(&Message::InterfaceDescription(desc))
         .map_err(transport(start, "sending InterfaceDescription"))?;
     let mut checkpoints = Vec::new();
+    let mut timings = Timings::default();
     let mut n = start;
     loop {
         if sched.checkpoint_at.contains(&n) {
@@ -297,6 +314,7 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
         if n == sched.end_step {
             break;
         }
+        let t_a = Instant::now();
         let (coords, velocities) = side.state();
         if coords.len() != n_points || velocities.len() != n_points {
             return Err(CouplingError::Config(format!(
@@ -308,6 +326,7 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
         check_finite(n, "the FDM coupling-point coordinates", &coords)?;
         check_finite(n, "the FDM coupling-point velocities", &velocities)?;
         let time = side.time();
+        let t_b = Instant::now();
         t.send(&Message::StepState(StepState {
             step: n,
             time,
@@ -343,6 +362,7 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
                 expected: n_points,
             });
         }
+        let t_c = Instant::now();
         side.apply_forces(&forces.forces);
         side.advance().map_err(|source| CouplingError::Solver {
             step: n,
@@ -350,6 +370,10 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
             during: "advance",
             source,
         })?;
+        let t_d = Instant::now();
+        timings.solver += (t_b - t_a) + (t_d - t_c);
+        timings.wire += t_c - t_b;
+        timings.steps += 1;
         n += 1;
     }
     t.send(&Message::Finish { step: n })
@@ -379,6 +403,7 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
         peer,
         end_step: n,
         checkpoints,
+        timings,
     })
 }
 
@@ -499,10 +524,13 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
     let n_points = desc.ids.len();
     let mut forces = vec![[0.0; 2]; n_points];
     let mut checkpoints = Vec::new();
+    let mut timings = Timings::default();
     let mut n = start;
     loop {
+        let t_0 = Instant::now();
         match t.recv().map_err(transport(n, "waiting for StepState"))? {
             Message::StepState(s) => {
+                let t_1 = Instant::now();
                 if s.step != n {
                     return Err(CouplingError::StepMismatch {
                         step: n,
@@ -538,11 +566,15 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
                     reason: e.to_string(),
                 })?;
                 check_finite(n, "the DEM interface forces", &forces)?;
+                let t_2 = Instant::now();
                 t.send(&Message::StepForces(StepForces {
                     step: n,
                     forces: forces.clone(),
                 }))
                 .map_err(transport(n, "sending StepForces"))?;
+                timings.solver += t_2 - t_1;
+                timings.wire += (t_1 - t_0) + t_2.elapsed();
+                timings.steps += 1;
                 n += 1;
             }
             Message::CheckpointRequest(c) => {
@@ -578,6 +610,7 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
                     peer,
                     end_step: n,
                     checkpoints,
+                    timings,
                 });
             }
             Message::Abort { step, reason } => {
