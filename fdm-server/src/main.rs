@@ -153,33 +153,41 @@ fn bench(path: &PathBuf, steps: u64) -> anyhow::Result<u8> {
         prepared.model.mode,
         prepared.model.damping
     );
-    for threads in [1usize, 2] {
-        let mut m = prepared.model.clone();
-        let dt = prepared.dt;
-        let wall = pool(threads)?.install(|| {
-            for _ in 0..20 {
-                m.step(dt);
+    for pipeline in [fdm::Pipeline::Staged, fdm::Pipeline::Fused] {
+        for threads in [1usize, 2] {
+            let mut m = prepared.model.clone();
+            m.pipeline = pipeline;
+            let dt = prepared.dt;
+            let wall = pool(threads)?.install(|| {
+                for _ in 0..20 {
+                    m.step(dt);
+                }
+                m.timers = Default::default();
+                let t = Instant::now();
+                for _ in 0..steps {
+                    m.step(dt);
+                }
+                t.elapsed().as_secs_f64()
+            });
+            let zs = zones as f64 * steps as f64;
+            let rate = zs / wall;
+            let mut parts: Vec<String> = Vec::new();
+            if pipeline == fdm::Pipeline::Fused {
+                parts.push(format!("zone_pass {:.1} ns", 1e9 * m.timers.zone_pass.as_secs_f64() / zs));
             }
-            m.timers = Default::default();
-            let t = Instant::now();
-            for _ in 0..steps {
-                m.step(dt);
+            for s in Stage::ALL {
+                let t = m.timers.stage[s as usize].as_secs_f64();
+                if t > 0.0 {
+                    parts.push(format!("{} {:.1} ns", s.name(), 1e9 * t / zs));
+                }
             }
-            t.elapsed().as_secs_f64()
-        });
-        let rate = zones as f64 * steps as f64 / wall;
-        let tot = m.timers.total().as_secs_f64();
-        let parts: Vec<String> = Stage::ALL
-            .iter()
-            .map(|s| format!("{} {:.1} ns", s.name(), 1e9 * m.timers.stage[*s as usize].as_secs_f64() / (zones as f64 * steps as f64)))
-            .collect();
-        println!(
-            "threads {threads}: {:.2} M zone-steps/s ({:.1} ns per zone-step; {}; timed {:.0} % of wall)",
-            rate / 1e6,
-            1e9 / rate,
-            parts.join(", "),
-            100.0 * tot / wall
-        );
+            println!(
+                "{pipeline:?} threads {threads}: {:.2} M zone-steps/s ({:.1} ns per zone-step; {})",
+                rate / 1e6,
+                1e9 / rate,
+                parts.join(", ")
+            );
+        }
     }
     Ok(0)
 }

@@ -24,7 +24,7 @@ pub mod verify;
 
 pub use material::{Elastic, MohrCoulomb, PressurePower, Stress};
 pub use mesh::{Grid, LayerSpec, ZoneId};
-pub use model::{Damping, Material, Model, PointLoad, Stage, StrainMode, TimeFn, Timers, ViscousGp, FIX_X, FIX_Y};
+pub use model::{Damping, Material, Model, Pipeline, PointLoad, Stage, StrainMode, TimeFn, Timers, ViscousGp, FIX_X, FIX_Y};
 
 /// Errors of the FDM library.
 #[derive(Debug, thiserror::Error)]

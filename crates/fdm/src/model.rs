@@ -62,6 +62,9 @@ pub struct Timers {
     pub stage: [Duration; 5],
     /// Steps timed.
     pub steps: u64,
+    /// Wall time of the fused zone pass (strain rates, stresses and corner forces together) of
+    /// [`Pipeline::Fused`]; the staged pipeline splits it over the first three stages.
+    pub zone_pass: Duration,
 }
 
 impl Timers {
@@ -71,7 +74,7 @@ impl Timers {
 
     /// Total time over all stages.
     pub fn total(&self) -> Duration {
-        self.stage.iter().sum()
+        self.stage.iter().sum::<Duration>() + self.zone_pass
     }
 }
 
@@ -106,6 +109,15 @@ impl Damping {
             beta: xi / w,
         }
     }
+}
+
+/// How a step is organised in passes over memory. Same arithmetic, same bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pipeline {
+    /// One pass per [`Stage`], each timed: the reference, for profiling.
+    Staged,
+    /// Zone stages fused into one pass, damping and motion into another: fewer bytes moved.
+    Fused,
 }
 
 /// Small strain (geometry of the reference grid) or large strain (coordinates updated every
@@ -278,6 +290,8 @@ pub struct Model {
     pub steps: u64,
     /// Stage timers.
     pub timers: Timers,
+    /// Pass organisation of the step (default fused).
+    pub pipeline: Pipeline,
     // scratch
     rates: Vec<[TriRate; 4]>,
     corner_f: Vec<[[f64; 2]; 4]>,
@@ -343,6 +357,7 @@ impl Model {
             time: 0.0,
             steps: 0,
             timers: Timers::default(),
+            pipeline: Pipeline::Fused,
             rates: vec![[[0.0; 4]; 4]; nz],
             corner_f: vec![[[0.0; 2]; 4]; nz],
             load_f: Vec::new(),
@@ -523,8 +538,27 @@ impl Model {
     }
 
     /// Advances by one step of `dt` (not checked against the stable limit here: callers use
-    /// [`Model::check_dt`] once, when the step is chosen).
+    /// [`Model::check_dt`] once, when the step is chosen). Runs the [`Pipeline`] in force; both give
+    /// the same bits.
     pub fn step(&mut self, dt: f64) {
+        match self.pipeline {
+            Pipeline::Staged => self.step_staged(dt),
+            Pipeline::Fused => self.step_fused(dt),
+        }
+        self.timers.steps += 1;
+        self.time += dt;
+        self.steps += 1;
+    }
+
+    fn beta(&self) -> Option<f64> {
+        match self.damping {
+            Damping::Rayleigh { beta, .. } if beta > 0.0 => Some(beta),
+            _ => None,
+        }
+    }
+
+    /// One step as five passes, one per [`Stage`], each timed.
+    fn step_staged(&mut self, dt: f64) {
         let large = self.mode == StrainMode::Large;
         // ---- strain_rates
         let t0 = Instant::now();
@@ -534,7 +568,7 @@ impl Model {
             let v = &self.v;
             self.rates
                 .par_iter_mut()
-                .with_min_len(512)
+                .with_min_len(ZONE_CHUNK)
                 .enumerate()
                 .for_each(|(z, r)| {
                     let c = zones[z];
@@ -553,7 +587,7 @@ impl Model {
             let pl = &self.plastic;
             self.stress
                 .par_iter_mut()
-                .with_min_len(512)
+                .with_min_len(ZONE_CHUNK)
                 .enumerate()
                 .for_each(|(z, s)| {
                     let mc = pl.get(zp[z] as usize);
@@ -571,110 +605,34 @@ impl Model {
             let stress = &self.stress;
             let rates = &self.rates;
             let el = &self.zone_elastic;
-            let beta = match self.damping {
-                Damping::Rayleigh { beta, .. } if beta > 0.0 => Some(beta),
-                _ => None,
-            };
+            let beta = self.beta();
             self.corner_f
                 .par_iter_mut()
-                .with_min_len(512)
+                .with_min_len(ZONE_CHUNK)
                 .enumerate()
                 .for_each(|(z, f)| {
                     let c = zones[z];
                     let xc = c.map(|n| geom[n as usize]);
-                    *f = kernel::corner_forces(
-                        &xc,
-                        &stress[z],
-                        beta.map(|b| (&rates[z], b, &el[z])),
-                    );
+                    *f = kernel::corner_forces(&xc, &stress[z], beta.map(|b| (&rates[z], b, &el[z])));
                 });
-            // time-dependent loads (sparse) at the current time
-            self.load_f.clear();
-            let t_now = self.time;
-            for l in &self.loads {
-                let s = l.time.at(t_now);
-                self.load_f.push((l.gp, [l.force[0] * s, l.force[1] * s]));
-            }
-            let off = &self.grid.gp_corner_offsets;
-            let corners = &self.grid.gp_corners;
-            let cf = &self.corner_f;
-            let mass = &self.mass;
-            let g = self.gravity;
-            let applied = &self.applied;
-            let coupling = &self.coupling;
-            self.force
-                .par_iter_mut()
-                .with_min_len(1024)
-                .enumerate()
-                .for_each(|(n, f)| {
-                    let mut s = [0.0; 2];
-                    for &e in &corners[off[n] as usize..off[n + 1] as usize] {
-                        let c = cf[(e >> 2) as usize][(e & 3) as usize];
-                        s[0] += c[0];
-                        s[1] += c[1];
-                    }
-                    s[0] += mass[n] * g[0] + applied[n][0] + coupling[n][0];
-                    s[1] += mass[n] * g[1] + applied[n][1] + coupling[n][1];
-                    *f = s;
-                });
-            for &(n, lf) in &self.load_f {
-                self.force[n as usize][0] += lf[0];
-                self.force[n as usize][1] += lf[1];
-            }
-            for vb in &self.viscous {
-                let n = vb.gp as usize;
-                let nn = vb.normal;
-                let tt = [-nn[1], nn[0]];
-                let (u, v) = (self.u[n], self.v[n]);
-                let un = u[0] * nn[0] + u[1] * nn[1];
-                let ut = u[0] * tt[0] + u[1] * tt[1];
-                let vn = v[0] * nn[0] + v[1] * nn[1];
-                let vt = v[0] * tt[0] + v[1] * tt[1];
-                let fnn = -vb.kn * un - vb.cn * vn;
-                let ftt = -vb.kt * ut - vb.ct * vt;
-                self.force[n][0] += fnn * nn[0] + ftt * tt[0];
-                self.force[n][1] += fnn * nn[1] + ftt * tt[1];
-            }
         }
+        self.gather_forces();
         self.timers.add(Stage::GridpointForces, t0);
         // ---- damping
         let t0 = Instant::now();
-        match self.damping {
-            Damping::None => {}
-            Damping::Local { alpha } => {
-                let v = &self.v;
-                self.acc
-                    .par_iter_mut()
-                    .with_min_len(1024)
-                    .zip(self.force.par_iter())
-                    .enumerate()
-                    .for_each(|(n, (a, f))| {
-                        // `acc` holds the damped force until the motion stage
-                        let mut d = *f;
-                        for i in 0..2 {
-                            d[i] -= alpha * f[i].abs() * sign(v[n][i]);
-                        }
-                        *a = d;
-                    });
-            }
-            Damping::Rayleigh { alpha, .. } => {
-                let v = &self.v;
-                let mass = &self.mass;
-                self.acc
-                    .par_iter_mut()
-                    .with_min_len(1024)
-                    .zip(self.force.par_iter())
-                    .enumerate()
-                    .for_each(|(n, (a, f))| {
-                        *a = [
-                            f[0] - alpha * mass[n] * v[n][0],
-                            f[1] - alpha * mass[n] * v[n][1],
-                        ];
-                    });
-            }
-        }
-        if self.damping == Damping::None {
-            self.acc.copy_from_slice(&self.force);
+        {
+            let damping = self.damping;
+            let v = &self.v;
+            let mass = &self.mass;
+            self.acc
+                .par_iter_mut()
+                .with_min_len(GP_CHUNK)
+                .zip(self.force.par_iter())
+                .enumerate()
+                .for_each(|(n, (a, f))| {
+                    // `acc` holds the damped force until the motion stage
+                    *a = damped(damping, f, &v[n], mass[n]);
+                });
         }
         self.timers.add(Stage::Damping, t0);
         // ---- motion
@@ -685,31 +643,126 @@ impl Model {
             let fv = &self.fixed_velocity;
             self.v
                 .par_iter_mut()
-                .with_min_len(1024)
+                .with_min_len(GP_CHUNK)
                 .zip(self.acc.par_iter_mut())
                 .zip(self.u.par_iter_mut().zip(self.x.par_iter_mut()))
                 .enumerate()
                 .for_each(|(n, ((v, a), (u, x)))| {
-                    let inv = 1.0 / mass[n];
-                    for i in 0..2 {
-                        if fix[n] & (1 << i) != 0 {
-                            a[i] = 0.0;
-                            v[i] = fv[n][i];
-                        } else {
-                            a[i] *= inv;
-                            v[i] += a[i] * dt;
-                        }
-                        u[i] += v[i] * dt;
-                        if large {
-                            x[i] += v[i] * dt;
-                        }
-                    }
+                    let d = *a;
+                    motion(d, mass[n], fix[n], &fv[n], dt, large, v, a, u, x);
                 });
         }
         self.timers.add(Stage::Motion, t0);
-        self.timers.steps += 1;
-        self.time += dt;
-        self.steps += 1;
+    }
+
+    /// One step as three passes: zones (strain rates, stresses and corner forces of a zone while its
+    /// data is in cache), the grid-point gather, and grid points (damping and motion). Same
+    /// arithmetic in the same order as [`Model::step_staged`], so the same bits (tested); the zone
+    /// pass is timed as a whole (`Timers::zone_pass`), the gather under `gridpoint_forces`, the last
+    /// pass under `motion`.
+    fn step_fused(&mut self, dt: f64) {
+        let large = self.mode == StrainMode::Large;
+        let t0 = Instant::now();
+        {
+            let geom: &[[f64; 2]] = if large { &self.x } else { &self.grid.x0 };
+            let zones = &self.grid.zones;
+            let v = &self.v;
+            let el = &self.zone_elastic;
+            let zp = &self.zone_plastic;
+            let pl = &self.plastic;
+            let beta = self.beta();
+            self.stress
+                .par_iter_mut()
+                .with_min_len(ZONE_CHUNK)
+                .zip(self.corner_f.par_iter_mut())
+                .enumerate()
+                .for_each(|(z, (s, f))| {
+                    let c = zones[z];
+                    let xc = c.map(|n| geom[n as usize]);
+                    let vc = c.map(|n| v[n as usize]);
+                    let r = kernel::strain_rates(&xc, &vc);
+                    let mc = pl.get(zp[z] as usize);
+                    for t in 0..4 {
+                        kernel::update_stress(&mut s[t], &r[t], dt, &el[z], mc, large);
+                    }
+                    // in large strain the forces use the same (start-of-step) geometry as the rates
+                    *f = kernel::corner_forces(&xc, s, beta.map(|b| (&r, b, &el[z])));
+                });
+        }
+        self.timers.zone_pass += t0.elapsed();
+        let t0 = Instant::now();
+        self.gather_forces();
+        self.timers.add(Stage::GridpointForces, t0);
+        let t0 = Instant::now();
+        {
+            let damping = self.damping;
+            let mass = &self.mass;
+            let fix = &self.fix;
+            let fv = &self.fixed_velocity;
+            let force = &self.force;
+            self.v
+                .par_iter_mut()
+                .with_min_len(GP_CHUNK)
+                .zip(self.acc.par_iter_mut())
+                .zip(self.u.par_iter_mut().zip(self.x.par_iter_mut()))
+                .enumerate()
+                .for_each(|(n, ((v, a), (u, x)))| {
+                    let d = damped(damping, &force[n], v, mass[n]);
+                    motion(d, mass[n], fix[n], &fv[n], dt, large, v, a, u, x);
+                });
+        }
+        self.timers.add(Stage::Motion, t0);
+    }
+
+    /// Grid-point forces: the fixed-order gather of corner forces, gravity, the external forces
+    /// (applied, coupling, loads at the current time) and the viscous-spring boundary.
+    fn gather_forces(&mut self) {
+        self.load_f.clear();
+        let t_now = self.time;
+        for l in &self.loads {
+            let s = l.time.at(t_now);
+            self.load_f.push((l.gp, [l.force[0] * s, l.force[1] * s]));
+        }
+        let off = &self.grid.gp_corner_offsets;
+        let corners = &self.grid.gp_corners;
+        let cf = &self.corner_f;
+        let mass = &self.mass;
+        let g = self.gravity;
+        let applied = &self.applied;
+        let coupling = &self.coupling;
+        self.force
+            .par_iter_mut()
+            .with_min_len(GP_CHUNK)
+            .enumerate()
+            .for_each(|(n, f)| {
+                let mut s = [0.0; 2];
+                for &e in &corners[off[n] as usize..off[n + 1] as usize] {
+                    let c = cf[(e >> 2) as usize][(e & 3) as usize];
+                    s[0] += c[0];
+                    s[1] += c[1];
+                }
+                s[0] += mass[n] * g[0] + applied[n][0] + coupling[n][0];
+                s[1] += mass[n] * g[1] + applied[n][1] + coupling[n][1];
+                *f = s;
+            });
+        for &(n, lf) in &self.load_f {
+            self.force[n as usize][0] += lf[0];
+            self.force[n as usize][1] += lf[1];
+        }
+        for vb in &self.viscous {
+            let n = vb.gp as usize;
+            let nn = vb.normal;
+            let tt = [-nn[1], nn[0]];
+            let (u, v) = (self.u[n], self.v[n]);
+            let un = u[0] * nn[0] + u[1] * nn[1];
+            let ut = u[0] * tt[0] + u[1] * tt[1];
+            let vn = v[0] * nn[0] + v[1] * nn[1];
+            let vt = v[0] * tt[0] + v[1] * tt[1];
+            let fnn = -vb.kn * un - vb.cn * vn;
+            let ftt = -vb.kt * ut - vb.ct * vt;
+            self.force[n][0] += fnn * nn[0] + ftt * tt[0];
+            self.force[n][1] += fnn * nn[1] + ftt * tt[1];
+        }
     }
 
     /// FLAC's unbalanced-force ratio of the last step: the largest unbalanced force at a free
@@ -896,6 +949,55 @@ impl Model {
             .zip(&self.mass)
             .map(|(v, m)| 0.5 * m * (v[0] * v[0] + v[1] * v[1]))
             .sum()
+    }
+}
+
+/// Zones per rayon task: big enough to amortise scheduling, small enough to balance 2 threads.
+const ZONE_CHUNK: usize = 512;
+/// Grid points per rayon task.
+const GP_CHUNK: usize = 1024;
+
+/// The force after damping (local: `F - alpha |F| sign(v)` per component; Rayleigh: `F - a m v`).
+#[inline(always)]
+fn damped(damping: Damping, f: &[f64; 2], v: &[f64; 2], m: f64) -> [f64; 2] {
+    match damping {
+        Damping::None => *f,
+        Damping::Local { alpha } => [
+            f[0] - alpha * f[0].abs() * sign(v[0]),
+            f[1] - alpha * f[1].abs() * sign(v[1]),
+        ],
+        Damping::Rayleigh { alpha, .. } => [f[0] - alpha * m * v[0], f[1] - alpha * m * v[1]],
+    }
+}
+
+/// Newton's law at one grid point: fixed components take their prescribed velocity.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn motion(
+    d: [f64; 2],
+    m: f64,
+    fix: u8,
+    fv: &[f64; 2],
+    dt: f64,
+    large: bool,
+    v: &mut [f64; 2],
+    a: &mut [f64; 2],
+    u: &mut [f64; 2],
+    x: &mut [f64; 2],
+) {
+    let inv = 1.0 / m;
+    for i in 0..2 {
+        if fix & (1 << i) != 0 {
+            a[i] = 0.0;
+            v[i] = fv[i];
+        } else {
+            a[i] = d[i] * inv;
+            v[i] += a[i] * dt;
+        }
+        u[i] += v[i] * dt;
+        if large {
+            x[i] += v[i] * dt;
+        }
     }
 }
 

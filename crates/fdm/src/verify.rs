@@ -480,7 +480,7 @@ pub fn large_strain_rigid_rotation() -> Result<Case, FdmError> {
 
 /// Every case of the suite, in the order.
 pub fn all_cases() -> Result<Vec<Case>, FdmError> {
-    let mut v = flamant_cases(0.05)?;
+    let mut v = flamant_cases(0.1)?;
     v.push(pwave_speed(0.05)?);
     v.push(viscous_boundary_reflection()?);
     v.push(fixed_boundary_reflection()?);

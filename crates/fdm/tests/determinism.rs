@@ -1,0 +1,104 @@
+//! Results do not depend on the thread count: the zone loop writes per-zone corner forces and each
+//! grid point gathers them in a fixed order, so 1 and 2 threads give the same bits.
+
+use fdm::model::{Damping, PointLoad, StrainMode, TimeFn, FIX_X, FIX_Y};
+use fdm::verify::{elastic, G};
+use fdm::{Grid, LayerSpec, Model, MohrCoulomb};
+
+fn model() -> Model {
+    let mut soft = elastic("soft", 40e6, 0.3, 1800.0);
+    soft.plastic = Some(MohrCoulomb::new(2e3, 25.0, 0.0, 1e3));
+    let mats = vec![soft, elastic("stiff", 120e6, 0.25, 2000.0)];
+    let layers = vec![
+        LayerSpec { name: "soft".into(), thickness: 1.0, rows: 10, material: 0 },
+        LayerSpec { name: "stiff".into(), thickness: 3.0, rows: 30, material: 1 },
+    ];
+    let mut m = Model::new(Grid::layered([0.0, 0.0], 8.0, 80, &layers), mats);
+    m.mode = StrainMode::Large;
+    m.gravity = [0.0, -G];
+    m.damping = Damping::rayleigh(0.03, 11.0);
+    m.fix_group("left", FIX_X).unwrap();
+    m.fix_group("right", FIX_X).unwrap();
+    m.add_viscous_boundary("bottom", [0.0, -1.0], 1.33, 0.67, 4.0).unwrap();
+    let gp = m.grid.nearest_gp([4.0, 4.0]);
+    m.loads.push(PointLoad { gp, force: [1e3, -2e5], time: TimeFn::Ricker { f0: 50.0, t0: 0.02 } });
+    m.add_traction("top", [1.0, 2.0], [0.0, -5e4], TimeFn::Constant).unwrap();
+    let top = m.group("top").unwrap()[..20].to_vec();
+    let f: Vec<[f64; 2]> = top.iter().map(|&n| [n as f64, -1e3]).collect();
+    m.apply_nodal_forces(&top, &f).unwrap();
+    let _ = FIX_Y;
+    m
+}
+
+fn run(threads: usize) -> Model {
+    run_with(threads, fdm::Pipeline::Fused)
+}
+
+fn run_with(threads: usize, pipeline: fdm::Pipeline) -> Model {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut m = model();
+        m.pipeline = pipeline;
+        let dt = 0.5 * m.stable_dt();
+        for _ in 0..300 {
+            m.step(dt);
+        }
+        m
+    })
+}
+
+#[test]
+fn one_and_two_threads_give_identical_bits() {
+    let a = run(1);
+    let b = run(2);
+    let bits = |v: &[[f64; 2]]| v.iter().flat_map(|p| [p[0].to_bits(), p[1].to_bits()]).collect::<Vec<_>>();
+    assert_eq!(bits(&a.v), bits(&b.v));
+    assert_eq!(bits(&a.x), bits(&b.x));
+    let sb = |m: &Model| m.stress.iter().flat_map(|z| z.iter().flat_map(|t| t.map(f64::to_bits))).collect::<Vec<_>>();
+    assert_eq!(sb(&a), sb(&b));
+    // and the run did something: motion and plastic stress states
+    assert!(a.kinetic_energy() > 0.0);
+}
+
+/// The fused pipeline (the default) is the staged one with fewer passes: same bits.
+#[test]
+fn fused_and_staged_pipelines_give_identical_bits() {
+    let a = run_with(2, fdm::Pipeline::Fused);
+    let b = run_with(1, fdm::Pipeline::Staged);
+    let bits = |v: &[[f64; 2]]| v.iter().flat_map(|p| [p[0].to_bits(), p[1].to_bits()]).collect::<Vec<_>>();
+    assert_eq!(bits(&a.v), bits(&b.v));
+    assert_eq!(bits(&a.u), bits(&b.u));
+    let sb = |m: &Model| m.stress.iter().flat_map(|z| z.iter().flat_map(|t| t.map(f64::to_bits))).collect::<Vec<_>>();
+    assert_eq!(sb(&a), sb(&b));
+}
+
+/// The stable limit is real: an undamped model stepped at 0.98 of it from a rough initial velocity
+/// field stays bounded, and at 1.5 times it grows without bound.
+#[test]
+fn stable_limit_separates_stable_from_unstable() {
+    let energy_growth = |factor: f64| {
+        let mut m = Model::new(
+            Grid::layered([0.0, 0.0], 2.0, 20, &[LayerSpec { name: "a".into(), thickness: 1.0, rows: 20, material: 0 }]),
+            vec![elastic("a", 100e6, 0.45, 2000.0)],
+        );
+        m.fix_group("bottom", FIX_X | FIX_Y).unwrap();
+        for (n, v) in m.v.iter_mut().enumerate() {
+            // checkerboard: excites the highest mode
+            let s = if (n + n / 21) % 2 == 0 { 1.0 } else { -1.0 };
+            *v = [0.01 * s, -0.01 * s];
+        }
+        let dt = factor * m.stable_dt();
+        m.step(dt);
+        let e0 = m.kinetic_energy();
+        let mut emax: f64 = 0.0;
+        for _ in 0..3000 {
+            m.step(dt);
+            emax = emax.max(m.kinetic_energy());
+        }
+        emax / e0
+    };
+    let g_ok = energy_growth(0.98);
+    let g_bad = energy_growth(1.5);
+    assert!(g_ok < 10.0, "growth {g_ok} at 0.98 of the limit");
+    assert!(g_bad > 1e6, "growth {g_bad} at 1.5 times the limit");
+}
