@@ -154,10 +154,8 @@ impl DemPipeline {
             || {
                 let mut wmax: f64 = 0.0;
                 for (w, e) in world.walls.ends.iter().enumerate() {
-                    for k in 0..2 {
-                        let r = self.ref_wall[w][k];
-                        wmax =
-                            wmax.max(((e[k][0] - r[0]).powi(2) + (e[k][1] - r[1]).powi(2)).sqrt());
+                    for (p, r) in e.iter().zip(&self.ref_wall[w]) {
+                        wmax = wmax.max(((p[0] - r[0]).powi(2) + (p[1] - r[1]).powi(2)).sqrt());
                     }
                 }
                 2.0 * self.max_disp > params.skin || self.max_disp + wmax > params.skin

@@ -198,7 +198,7 @@ pub fn incline_slide() -> Result<CaseResult, DemError> {
     let at = |t: f64| {
         h.iter()
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-            .map(|x| *x)
+            .copied()
             .unwrap_or((0.0, 0.0))
     };
     let (t1, v1) = at(0.1);
