@@ -9,7 +9,7 @@
 //! Exit codes: 0 success, 1 a verification case failed, 2 bad input (scenario, arguments),
 //! 3 I/O or output error, 4 non-finite state or no convergence, 5 internal error.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -18,7 +18,11 @@ use clap::{Parser, Subcommand};
 use fdm::{FdmError, Stage};
 
 #[derive(Parser)]
-#[command(name = "fdm-server", version, about = "FLAC-style explicit finite-difference continuum (subgrade)")]
+#[command(
+    name = "fdm-server",
+    version,
+    about = "FLAC-style explicit finite-difference continuum (subgrade)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -58,7 +62,13 @@ enum Cmd {
 
 fn exit_code(e: &anyhow::Error) -> u8 {
     match e.downcast_ref::<FdmError>() {
-        Some(FdmError::Scenario { .. } | FdmError::Parse(_) | FdmError::TimeStep { .. } | FdmError::UnknownGroup(_) | FdmError::Input(_)) => 2,
+        Some(
+            FdmError::Scenario { .. }
+            | FdmError::Parse(_)
+            | FdmError::TimeStep { .. }
+            | FdmError::UnknownGroup(_)
+            | FdmError::Input(_),
+        ) => 2,
         Some(FdmError::Io { .. } | FdmError::Record(_)) => 3,
         Some(FdmError::NonFinite { .. } | FdmError::NotConverged { .. }) => 4,
         None => 5,
@@ -68,7 +78,11 @@ fn exit_code(e: &anyhow::Error) -> u8 {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.cmd {
-        Cmd::Run { scenario, out, threads } => run(&scenario, out, threads),
+        Cmd::Run {
+            scenario,
+            out,
+            threads,
+        } => run(&scenario, out, threads),
         Cmd::Verify { out } => verify(&out),
         Cmd::Bench { steps, scenario } => bench(&scenario, steps),
         Cmd::Refine => refine(),
@@ -89,7 +103,7 @@ fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
         .context("cannot start the thread pool")
 }
 
-fn run(path: &PathBuf, out: Option<PathBuf>, threads: Option<usize>) -> anyhow::Result<u8> {
+fn run(path: &Path, out: Option<PathBuf>, threads: Option<usize>) -> anyhow::Result<u8> {
     let checked = fdm::scenario::Scenario::read(path)
         .and_then(|s| s.check())
         .map_err(anyhow::Error::from)
@@ -112,14 +126,16 @@ fn run(path: &PathBuf, out: Option<PathBuf>, threads: Option<usize>) -> anyhow::
     if let Some(b) = bar {
         b.finish();
     }
-    let summary = summary.map_err(anyhow::Error::from).with_context(|| format!("scenario {}", path.display()))?;
+    let summary = summary
+        .map_err(anyhow::Error::from)
+        .with_context(|| format!("scenario {}", path.display()))?;
     for f in &summary.files {
         eprintln!("wrote {}", f.display());
     }
     Ok(0)
 }
 
-fn verify(out: &PathBuf) -> anyhow::Result<u8> {
+fn verify(out: &Path) -> anyhow::Result<u8> {
     let t = Instant::now();
     let mut report = record::Report::new("fdm");
     let cases = fdm::verify::all_cases()?;
@@ -127,12 +143,18 @@ fn verify(out: &PathBuf) -> anyhow::Result<u8> {
         report.push(c);
     }
     print!("{}", report.table());
-    report.write_json(out).with_context(|| format!("writing {}", out.display()))?;
-    eprintln!("wrote {} ({:.1} s)", out.display(), t.elapsed().as_secs_f64());
+    report
+        .write_json(out)
+        .with_context(|| format!("writing {}", out.display()))?;
+    eprintln!(
+        "wrote {} ({:.1} s)",
+        out.display(),
+        t.elapsed().as_secs_f64()
+    );
     Ok(if report.all_pass() { 0 } else { 1 })
 }
 
-fn bench(path: &PathBuf, steps: u64) -> anyhow::Result<u8> {
+fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
     let checked = fdm::scenario::Scenario::read(path)
         .and_then(|s| s.check())
         .map_err(anyhow::Error::from)
@@ -173,7 +195,10 @@ fn bench(path: &PathBuf, steps: u64) -> anyhow::Result<u8> {
             let rate = zs / wall;
             let mut parts: Vec<String> = Vec::new();
             if pipeline == fdm::Pipeline::Fused {
-                parts.push(format!("zone_pass {:.1} ns", 1e9 * m.timers.zone_pass.as_secs_f64() / zs));
+                parts.push(format!(
+                    "zone_pass {:.1} ns",
+                    1e9 * m.timers.zone_pass.as_secs_f64() / zs
+                ));
             }
             for s in Stage::ALL {
                 let t = m.timers.stage[s as usize].as_secs_f64();
@@ -197,16 +222,25 @@ fn refine() -> anyhow::Result<u8> {
     println!("|---|---|---|---|---|");
     for dx in [0.2, 0.1, 0.05] {
         for c in fdm::verify::flamant_cases(dx)? {
-            println!("| {} | {dx} | {:.1} | {:.1} | {:.4} |", c.name, c.value, c.reference, c.rel_error);
+            println!(
+                "| {} | {dx} | {:.1} | {:.1} | {:.4} |",
+                c.name, c.value, c.reference, c.rel_error
+            );
         }
     }
     for dy in [0.4, 0.2, 0.1, 0.05] {
         let c = fdm::verify::pwave_speed(dy)?;
-        println!("| {} | {dy} | {:.3} | {:.3} | {:.5} |", c.name, c.value, c.reference, c.rel_error);
+        println!(
+            "| {} | {dy} | {:.3} | {:.3} | {:.5} |",
+            c.name, c.value, c.reference, c.rel_error
+        );
     }
     for dx in [0.4, 0.2, 0.1] {
         let c = fdm::verify::rayleigh_wave_speed(dx)?;
-        println!("| {} | {dx} | {:.3} | {:.3} | {:.5} |", c.name, c.value, c.reference, c.rel_error);
+        println!(
+            "| {} | {dx} | {:.3} | {:.3} | {:.5} |",
+            c.name, c.value, c.reference, c.rel_error
+        );
     }
     Ok(0)
 }

@@ -14,6 +14,9 @@
 //!
 //! Units are SI; quantities are per metre out of plane (plane strain); stresses tension positive.
 
+// Index loops over components mirror the formulas (x, y; four triangles) and are kept.
+#![allow(clippy::needless_range_loop)]
+
 pub mod kernel;
 pub mod material;
 pub mod mesh;
@@ -24,7 +27,10 @@ pub mod verify;
 
 pub use material::{Elastic, MohrCoulomb, PressurePower, Stress};
 pub use mesh::{Grid, LayerSpec, ZoneId};
-pub use model::{Damping, Material, Model, Pipeline, PointLoad, Stage, StrainMode, TimeFn, Timers, ViscousGp, FIX_X, FIX_Y};
+pub use model::{
+    Damping, Material, Model, Pipeline, PointLoad, Stage, StrainMode, TimeFn, Timers, ViscousGp,
+    FIX_X, FIX_Y,
+};
 
 /// Errors of the FDM library.
 #[derive(Debug, thiserror::Error)]

@@ -96,8 +96,8 @@ impl MohrCoulomb {
         let c = 0.5 * (s[0] + s[1]);
         let r = (0.25 * (s[0] - s[1]).powi(2) + s[2] * s[2]).sqrt();
         let (sa, sb) = (c - r, c + r); // sa <= sb
-        // direction of sa: angle theta with cos 2theta = (sxx - syy)/2 / -r ...
-        // keep (cos 2t, sin 2t) of the *major* in-plane direction to map back.
+                                       // direction of sa: angle theta with cos 2theta = (sxx - syy)/2 / -r ...
+                                       // keep (cos 2t, sin 2t) of the *major* in-plane direction to map back.
         let (c2, s2) = if r > 0.0 {
             ((s[0] - s[1]) * 0.5 / r, s[2] / r)
         } else {
@@ -124,7 +124,8 @@ impl MohrCoulomb {
         let a1 = el.k + 4.0 / 3.0 * el.g;
         let a2 = el.k - 2.0 / 3.0 * el.g;
         let alpha_p = (1.0 + self.n_phi * self.n_phi).sqrt() + self.n_phi;
-        let h = s3 - self.tension + alpha_p * (s1 - self.n_phi * self.tension + 2.0 * self.cohesion * sq);
+        let h = s3 - self.tension
+            + alpha_p * (s1 - self.n_phi * self.tension + 2.0 * self.cohesion * sq);
         let (n1, n2, n3);
         if fs < 0.0 && h <= 0.0 {
             let lam = fs / ((a1 - a2 * self.n_psi) - (a2 - a1 * self.n_psi) * self.n_phi);
@@ -238,7 +239,12 @@ mod tests {
 
     #[test]
     fn pressure_power_hits_target_at_top() {
-        let law = PressurePower { e_top: 60e6, n: 0.8, p0: 101_325.0, p_min: 1e3 };
+        let law = PressurePower {
+            e_top: 60e6,
+            n: 0.8,
+            p0: 101_325.0,
+            p_min: 1e3,
+        };
         let e0 = law.e0(70e3);
         assert_relative_eq!(law.modulus(e0, 70e3), 60e6, max_relative = 1e-12);
         assert!(law.modulus(e0, 140e3) > 60e6);

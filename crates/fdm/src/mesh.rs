@@ -268,7 +268,8 @@ mod tests {
     fn corner_table_is_complete_and_ordered() {
         let g = Grid::layered([0.0, 0.0], 2.0, 4, &paper_layers()[..1]);
         for n in 0..g.n_gp() {
-            let r = &g.gp_corners[g.gp_corner_offsets[n] as usize..g.gp_corner_offsets[n + 1] as usize];
+            let r =
+                &g.gp_corners[g.gp_corner_offsets[n] as usize..g.gp_corner_offsets[n + 1] as usize];
             assert!(!r.is_empty() && r.len() <= 4);
             assert!(r.windows(2).all(|w| w[0] < w[1]));
             for &e in r {

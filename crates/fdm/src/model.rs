@@ -422,7 +422,10 @@ impl Model {
     pub fn x_current(&self, n: usize) -> [f64; 2] {
         match self.mode {
             StrainMode::Large => self.x[n],
-            StrainMode::Small => [self.grid.x0[n][0] + self.u[n][0], self.grid.x0[n][1] + self.u[n][1]],
+            StrainMode::Small => [
+                self.grid.x0[n][0] + self.u[n][0],
+                self.grid.x0[n][1] + self.u[n][1],
+            ],
         }
     }
 
@@ -437,7 +440,11 @@ impl Model {
         time: TimeFn,
     ) -> Result<usize, FdmError> {
         let g = self.group(group)?.to_vec();
-        let along = if group == "left" || group == "right" { 1 } else { 0 };
+        let along = if group == "left" || group == "right" {
+            1
+        } else {
+            0
+        };
         // restrict to the segment range: clip each boundary segment
         let mut contrib = vec![0.0; g.len()];
         for k in 0..g.len().saturating_sub(1) {
@@ -525,7 +532,10 @@ impl Model {
     pub fn check_dt(&self, dt: f64) -> Result<(), FdmError> {
         let limit = self.stable_dt();
         if !(dt > 0.0 && dt.is_finite()) || dt > limit {
-            return Err(FdmError::TimeStep { requested: dt, limit });
+            return Err(FdmError::TimeStep {
+                requested: dt,
+                limit,
+            });
         }
         Ok(())
     }
@@ -613,7 +623,11 @@ impl Model {
                 .for_each(|(z, f)| {
                     let c = zones[z];
                     let xc = c.map(|n| geom[n as usize]);
-                    *f = kernel::corner_forces(&xc, &stress[z], beta.map(|b| (&rates[z], b, &el[z])));
+                    *f = kernel::corner_forces(
+                        &xc,
+                        &stress[z],
+                        beta.map(|b| (&rates[z], b, &el[z])),
+                    );
                 });
         }
         self.gather_forces();
@@ -806,7 +820,13 @@ impl Model {
     /// Static stage (FLAC's "solve"): local damping, steps of `dt` until the unbalanced-force ratio
     /// falls below `tol` (checked every 10 steps) or `max_steps` pass. Returns the steps taken.
     /// The damping in force before the call is restored after it.
-    pub fn solve_static(&mut self, dt: f64, alpha: f64, tol: f64, max_steps: u64) -> Result<u64, FdmError> {
+    pub fn solve_static(
+        &mut self,
+        dt: f64,
+        alpha: f64,
+        tol: f64,
+        max_steps: u64,
+    ) -> Result<u64, FdmError> {
         let saved = self.damping;
         self.damping = Damping::Local { alpha };
         let mut k = 0;
@@ -887,8 +907,16 @@ impl Model {
             self.viscous.push(ViscousGp {
                 gp: n,
                 normal,
-                kn: if r.is_finite() { alpha_n * el.g / r * l } else { 0.0 },
-                kt: if r.is_finite() { alpha_t * el.g / r * l } else { 0.0 },
+                kn: if r.is_finite() {
+                    alpha_n * el.g / r * l
+                } else {
+                    0.0
+                },
+                kt: if r.is_finite() {
+                    alpha_t * el.g / r * l
+                } else {
+                    0.0
+                },
                 cn: rho * cp * l,
                 ct: rho * cs * l,
             });

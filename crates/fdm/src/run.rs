@@ -116,7 +116,12 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             s.geostatic.ratio
         ));
         let t = Instant::now();
-        static_steps = m.solve_static(dt, s.geostatic.local_damping, s.geostatic.ratio, s.geostatic.max_steps)?;
+        static_steps = m.solve_static(
+            dt,
+            s.geostatic.local_damping,
+            s.geostatic.ratio,
+            s.geostatic.max_steps,
+        )?;
         log(&format!(
             "geostatic stage: equilibrium after {static_steps} steps ({:.1} s), ratio {:.2e}",
             t.elapsed().as_secs_f64(),
@@ -128,7 +133,10 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             geostatic_p_top(&c.layers, &c.materials, li, g)
         });
         for (mi, v) in laws {
-            log(&format!("modulus law of {}: E0 = {v:.4e} Pa (E = e_top at the layer top)", c.materials[mi].name));
+            log(&format!(
+                "modulus law of {}: E0 = {v:.4e} Pa (E = e_top at the layer top)",
+                c.materials[mi].name
+            ));
             e0.push((c.materials[mi].name.clone(), v));
         }
     }
@@ -148,7 +156,13 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
     let (width, height) = (bounds[2] - bounds[0], bounds[3] - bounds[1]);
     for (k, (name, _, normal)) in SIDES.iter().enumerate() {
         if c.sides[k] == BoundaryKind::Viscous {
-            let r = b.source_distance.unwrap_or(if *name == "bottom" || *name == "top" { height } else { 0.5 * width });
+            let r = b
+                .source_distance
+                .unwrap_or(if *name == "bottom" || *name == "top" {
+                    height
+                } else {
+                    0.5 * width
+                });
             m.add_viscous_boundary(name, *normal, b.alpha_n, b.alpha_t, r)?;
         }
     }
@@ -161,11 +175,20 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             "point" => {
                 let at = l.at.expect("checked");
                 let gp = m.grid.nearest_gp(at);
-                m.loads.push(PointLoad { gp, force: l.force.expect("checked"), time });
+                m.loads.push(PointLoad {
+                    gp,
+                    force: l.force.expect("checked"),
+                    time,
+                });
             }
             _ => {
                 let group = l.group.clone().unwrap_or_else(|| "top".into());
-                let n = m.add_traction(&group, l.range.expect("checked"), l.traction.expect("checked"), time)?;
+                let n = m.add_traction(
+                    &group,
+                    l.range.expect("checked"),
+                    l.traction.expect("checked"),
+                    time,
+                )?;
                 if n == 0 {
                     return Err(FdmError::Scenario {
                         path: format!("loads[{i}].range"),
@@ -190,7 +213,14 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
     };
     m.check_dt(dt)?;
     m.timers = Default::default();
-    Ok(Prepared { model: m, dt, dt_limit, probes, static_steps, e0 })
+    Ok(Prepared {
+        model: m,
+        dt,
+        dt_limit,
+        probes,
+        static_steps,
+        e0,
+    })
 }
 
 /// History channels of the probes: per probe ux, uy, vx, vy, ax, ay (grid point) and sxx, syy,
@@ -221,7 +251,14 @@ pub fn probe_values(m: &Model, probes: &[Probe], out: &mut Vec<f64>) {
     out.clear();
     for p in probes {
         let n = p.gp as usize;
-        out.extend_from_slice(&[m.u[n][0], m.u[n][1], m.v[n][0], m.v[n][1], m.acc[n][0], m.acc[n][1]]);
+        out.extend_from_slice(&[
+            m.u[n][0],
+            m.u[n][1],
+            m.v[n][0],
+            m.v[n][1],
+            m.acc[n][0],
+            m.acc[n][1],
+        ]);
         let s = m.zone_stress(p.zone as usize);
         out.extend_from_slice(&[s[0], s[1], s[2], s[3]]);
     }
@@ -232,8 +269,13 @@ pub fn probe_values(m: &Model, probes: &[Probe], out: &mut Vec<f64>) {
 pub fn snapshot(m: &Model) -> Piece {
     let nz = m.grid.n_zones();
     let points = (0..m.grid.n_gp()).map(|n| m.x_current(n)).collect();
-    let cells = m.grid.zones.iter().flat_map(|z| z.iter().copied()).collect();
-    let mut comp = vec![Vec::with_capacity(nz); 4];
+    let cells = m
+        .grid
+        .zones
+        .iter()
+        .flat_map(|z| z.iter().copied())
+        .collect();
+    let mut comp: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(nz)).collect();
     for z in 0..nz {
         let s = m.zone_stress(z);
         for k in 0..4 {
@@ -245,13 +287,19 @@ pub fn snapshot(m: &Model) -> Piece {
         points,
         kind: CellKind::Quad,
         cells,
-        point_data: vec![Field::vector2("displacement", &m.u), Field::vector2("velocity", &m.v)],
+        point_data: vec![
+            Field::vector2("displacement", &m.u),
+            Field::vector2("velocity", &m.v),
+        ],
         cell_data: vec![
             Field::scalar("sxx", sxx),
             Field::scalar("syy", syy),
             Field::scalar("sxy", sxy),
             Field::scalar("szz", szz),
-            Field::scalar("material", m.grid.zone_material.iter().map(|&x| x as f64).collect()),
+            Field::scalar(
+                "material",
+                m.grid.zone_material.iter().map(|&x| x as f64).collect(),
+            ),
         ],
     }
 }
@@ -266,9 +314,14 @@ pub fn run(
 ) -> Result<Summary, FdmError> {
     let s = &c.scenario;
     let mut p = prepare(c, log)?;
-    let dir = out_dir
-        .map(|d| d.to_path_buf())
-        .unwrap_or_else(|| PathBuf::from(s.output.dir.clone().unwrap_or_else(|| format!("out/{}", s.name))));
+    let dir = out_dir.map(|d| d.to_path_buf()).unwrap_or_else(|| {
+        PathBuf::from(
+            s.output
+                .dir
+                .clone()
+                .unwrap_or_else(|| format!("out/{}", s.name)),
+        )
+    });
     let dt = p.dt;
     let total = (s.solver.duration / dt).ceil() as u64;
     log(&format!(
@@ -291,7 +344,11 @@ pub fn run(
         files.push(path);
         Some(h)
     };
-    let hist_every = s.output.history_interval.map(|h| ((h / dt).round() as u64).max(1)).unwrap_or(1);
+    let hist_every = s
+        .output
+        .history_interval
+        .map(|h| ((h / dt).round() as u64).max(1))
+        .unwrap_or(1);
     let snap_every = if s.output.snapshot_interval > 0.0 {
         ((s.output.snapshot_interval / dt).round() as u64).max(1)
     } else {
@@ -349,7 +406,13 @@ pub fn run(
         let tot = tm.total().as_secs_f64().max(1e-12);
         let parts: Vec<String> = crate::model::Stage::ALL
             .iter()
-            .map(|st| format!("{} {:.0} %", st.name(), 100.0 * tm.stage[*st as usize].as_secs_f64() / tot))
+            .map(|st| {
+                format!(
+                    "{} {:.0} %",
+                    st.name(),
+                    100.0 * tm.stage[*st as usize].as_secs_f64() / tot
+                )
+            })
             .collect();
         log(&format!("stage times: {}", parts.join(", ")));
     }

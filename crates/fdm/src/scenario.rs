@@ -500,7 +500,9 @@ fn divides(path: &str, total: f64, size: f64) -> Result<usize, FdmError> {
     if r < 1.0 || (n - r).abs() > 1e-6 * r.max(1.0) {
         return Err(err(
             path,
-            format!("zone size {size} m does not divide {total} m into a whole number of zones ({n})"),
+            format!(
+                "zone size {size} m does not divide {total} m into a whole number of zones ({n})"
+            ),
         ));
     }
     Ok(r as usize)
@@ -555,16 +557,26 @@ impl Scenario {
         for (i, ms) in self.materials.iter().enumerate() {
             let p = |k: &str| format!("materials[{i}].{k}");
             if !names.insert(ms.name.clone()) {
-                return Err(err(p("name"), format!("duplicate material name {:?}", ms.name)));
+                return Err(err(
+                    p("name"),
+                    format!("duplicate material name {:?}", ms.name),
+                ));
             }
             positive(&p("density"), ms.density)?;
             positive(&p("young"), ms.young)?;
             if !(ms.poisson > -1.0 && ms.poisson < 0.5) {
-                return Err(err(p("poisson"), format!("must satisfy -1 < nu < 0.5, got {}", ms.poisson)));
+                return Err(err(
+                    p("poisson"),
+                    format!("must satisfy -1 < nu < 0.5, got {}", ms.poisson),
+                ));
             }
             let plastic = match ms.model.as_str() {
                 "elastic" => {
-                    for (k, v) in [("cohesion", ms.cohesion), ("friction", ms.friction), ("tension", ms.tension)] {
+                    for (k, v) in [
+                        ("cohesion", ms.cohesion),
+                        ("friction", ms.friction),
+                        ("tension", ms.tension),
+                    ] {
                         if v.is_some() {
                             return Err(err(p(k), "only for model = \"mohr_coulomb\""));
                         }
@@ -572,26 +584,45 @@ impl Scenario {
                     None
                 }
                 "mohr_coulomb" => {
-                    let c = ms.cohesion.ok_or_else(|| err(p("cohesion"), "required for mohr_coulomb (Pa)"))?;
+                    let c = ms
+                        .cohesion
+                        .ok_or_else(|| err(p("cohesion"), "required for mohr_coulomb (Pa)"))?;
                     non_negative(&p("cohesion"), c)?;
-                    let phi = ms.friction.ok_or_else(|| err(p("friction"), "required for mohr_coulomb (degrees)"))?;
+                    let phi = ms
+                        .friction
+                        .ok_or_else(|| err(p("friction"), "required for mohr_coulomb (degrees)"))?;
                     if !(0.0..90.0).contains(&phi) {
-                        return Err(err(p("friction"), format!("must be in [0, 90) degrees, got {phi}")));
+                        return Err(err(
+                            p("friction"),
+                            format!("must be in [0, 90) degrees, got {phi}"),
+                        ));
                     }
                     if !(0.0..=phi).contains(&ms.dilation) {
-                        return Err(err(p("dilation"), format!("must be in [0, friction = {phi}] degrees, got {}", ms.dilation)));
+                        return Err(err(
+                            p("dilation"),
+                            format!(
+                                "must be in [0, friction = {phi}] degrees, got {}",
+                                ms.dilation
+                            ),
+                        ));
                     }
                     let t = ms.tension.unwrap_or(f64::INFINITY);
                     if t.is_nan() || t < 0.0 {
                         return Err(err(p("tension"), format!("must be >= 0, got {t}")));
                     }
                     if c == 0.0 && phi == 0.0 {
-                        return Err(err(p("cohesion"), "cohesion and friction cannot both be zero"));
+                        return Err(err(
+                            p("cohesion"),
+                            "cohesion and friction cannot both be zero",
+                        ));
                     }
                     Some(MohrCoulomb::new(c, phi, ms.dilation, t))
                 }
                 other => {
-                    return Err(err(p("model"), format!("unknown model {other:?} (known: elastic, mohr_coulomb)")))
+                    return Err(err(
+                        p("model"),
+                        format!("unknown model {other:?} (known: elastic, mohr_coulomb)"),
+                    ))
                 }
             };
             let modulus_law = match &ms.modulus_law {
@@ -599,11 +630,19 @@ impl Scenario {
                 Some(l) => {
                     positive(&p("modulus_law.e_top"), l.e_top)?;
                     if !(l.n.is_finite() && (0.0..=2.0).contains(&l.n)) {
-                        return Err(err(p("modulus_law.n"), format!("must be in [0, 2], got {}", l.n)));
+                        return Err(err(
+                            p("modulus_law.n"),
+                            format!("must be in [0, 2], got {}", l.n),
+                        ));
                     }
                     positive(&p("modulus_law.p0"), l.p0)?;
                     positive(&p("modulus_law.p_min"), l.p_min)?;
-                    Some(PressurePower { e_top: l.e_top, n: l.n, p0: l.p0, p_min: l.p_min })
+                    Some(PressurePower {
+                        e_top: l.e_top,
+                        n: l.n,
+                        p0: l.p0,
+                        p_min: l.p_min,
+                    })
                 }
             };
             materials.push(Material {
@@ -632,22 +671,40 @@ impl Scenario {
                 (Some(0), _) => return Err(err(p("zones"), "must be at least 1")),
                 (Some(n), _) => n,
                 (None, Some(s)) => divides(&p("thickness"), l.thickness, s)?,
-                (None, None) => return Err(err(p("zones"), "missing: give layers[].zones or mesh.zone_size_y")),
+                (None, None) => {
+                    return Err(err(
+                        p("zones"),
+                        "missing: give layers[].zones or mesh.zone_size_y",
+                    ))
+                }
             };
-            layers.push(LayerSpec { name: l.name.clone(), thickness: l.thickness, rows, material: mi });
+            layers.push(LayerSpec {
+                name: l.name.clone(),
+                thickness: l.thickness,
+                rows,
+                material: mi,
+            });
         }
         let height: f64 = layers.iter().map(|l| l.thickness).sum();
         // solver
         let mode = match self.solver.mode.as_str() {
             "large" => StrainMode::Large,
             "small" => StrainMode::Small,
-            o => return Err(err("solver.mode", format!("unknown mode {o:?} (known: large, small)"))),
+            o => {
+                return Err(err(
+                    "solver.mode",
+                    format!("unknown mode {o:?} (known: large, small)"),
+                ))
+            }
         };
         if let Some(dt) = self.solver.dt {
             positive("solver.dt", dt)?;
         }
         if !(self.solver.safety > 0.0 && self.solver.safety <= 1.0) {
-            return Err(err("solver.safety", format!("must be in (0, 1], got {}", self.solver.safety)));
+            return Err(err(
+                "solver.safety",
+                format!("must be in (0, 1], got {}", self.solver.safety),
+            ));
         }
         non_negative("solver.duration", self.solver.duration)?;
         if !(self.gravity.g[0].is_finite() && self.gravity.g[1].is_finite()) {
@@ -655,7 +712,10 @@ impl Scenario {
         }
         let gs = &self.geostatic;
         if !(0.0..1.0).contains(&gs.local_damping) {
-            return Err(err("geostatic.local_damping", format!("must be in [0, 1), got {}", gs.local_damping)));
+            return Err(err(
+                "geostatic.local_damping",
+                format!("must be in [0, 1), got {}", gs.local_damping),
+            ));
         }
         positive("geostatic.ratio", gs.ratio)?;
         if gs.max_steps == 0 {
@@ -663,10 +723,15 @@ impl Scenario {
         }
         let d = &self.damping;
         if !(d.ratio.is_finite() && (0.0..1.0).contains(&d.ratio)) {
-            return Err(err("damping.ratio", format!("must be in [0, 1), got {}", d.ratio)));
+            return Err(err(
+                "damping.ratio",
+                format!("must be in [0, 1), got {}", d.ratio),
+            ));
         }
         if d.ratio > 0.0 {
-            let f = d.frequency.ok_or_else(|| err("damping.frequency", "required when damping.ratio > 0 (Hz)"))?;
+            let f = d
+                .frequency
+                .ok_or_else(|| err("damping.frequency", "required when damping.ratio > 0 (Hz)"))?;
             positive("damping.frequency", f)?;
         }
         let b = &self.boundaries;
@@ -682,21 +747,35 @@ impl Scenario {
             positive("boundaries.source_distance", r)?;
         }
         // loads
-        let bounds = [m.origin[0], m.origin[1], m.origin[0] + m.width, m.origin[1] + height];
+        let bounds = [
+            m.origin[0],
+            m.origin[1],
+            m.origin[0] + m.width,
+            m.origin[1] + height,
+        ];
         let inside = |p: [f64; 2]| {
             let eps = 1e-9 * (m.width + height);
-            p[0] >= bounds[0] - eps && p[0] <= bounds[2] + eps && p[1] >= bounds[1] - eps && p[1] <= bounds[3] + eps
+            p[0] >= bounds[0] - eps
+                && p[0] <= bounds[2] + eps
+                && p[1] >= bounds[1] - eps
+                && p[1] <= bounds[3] + eps
         };
         let mut loads = Vec::new();
         for (i, l) in self.loads.iter().enumerate() {
             let p = |k: &str| format!("loads[{i}].{k}");
             match l.kind.as_str() {
                 "point" => {
-                    let at = l.at.ok_or_else(|| err(p("at"), "required for a point load ([x, y], m)"))?;
+                    let at =
+                        l.at.ok_or_else(|| err(p("at"), "required for a point load ([x, y], m)"))?;
                     if !inside(at) {
-                        return Err(err(p("at"), format!("{at:?} is outside the mesh {bounds:?}")));
+                        return Err(err(
+                            p("at"),
+                            format!("{at:?} is outside the mesh {bounds:?}"),
+                        ));
                     }
-                    let f = l.force.ok_or_else(|| err(p("force"), "required for a point load ([fx, fy], N/m)"))?;
+                    let f = l.force.ok_or_else(|| {
+                        err(p("force"), "required for a point load ([fx, fy], N/m)")
+                    })?;
                     if !(f[0].is_finite() && f[1].is_finite()) {
                         return Err(err(p("force"), "must be finite"));
                     }
@@ -704,18 +783,32 @@ impl Scenario {
                 "traction" => {
                     let g = l.group.clone().unwrap_or_else(|| "top".into());
                     if !["top", "bottom", "left", "right"].contains(&g.as_str()) {
-                        return Err(err(p("group"), format!("unknown boundary group {g:?} (known: top, bottom, left, right)")));
+                        return Err(err(
+                            p("group"),
+                            format!(
+                                "unknown boundary group {g:?} (known: top, bottom, left, right)"
+                            ),
+                        ));
                     }
-                    let r = l.range.ok_or_else(|| err(p("range"), "required for a traction ([from, to], m)"))?;
-                    if !(r[0] < r[1]) {
+                    let r = l.range.ok_or_else(|| {
+                        err(p("range"), "required for a traction ([from, to], m)")
+                    })?;
+                    if r[0] >= r[1] || r[0].is_nan() || r[1].is_nan() {
                         return Err(err(p("range"), format!("must have from < to, got {r:?}")));
                     }
-                    let t = l.traction.ok_or_else(|| err(p("traction"), "required for a traction ([tx, ty], Pa)"))?;
+                    let t = l.traction.ok_or_else(|| {
+                        err(p("traction"), "required for a traction ([tx, ty], Pa)")
+                    })?;
                     if !(t[0].is_finite() && t[1].is_finite()) {
                         return Err(err(p("traction"), "must be finite"));
                     }
                 }
-                o => return Err(err(p("kind"), format!("unknown load kind {o:?} (known: point, traction)"))),
+                o => {
+                    return Err(err(
+                        p("kind"),
+                        format!("unknown load kind {o:?} (known: point, traction)"),
+                    ))
+                }
             }
             loads.push(time_fn(&p("time"), &l.time)?);
         }
@@ -723,26 +816,48 @@ impl Scenario {
         let mut pn = BTreeSet::new();
         for (i, pr) in self.probes.iter().enumerate() {
             if pr.name.is_empty() || pr.name.contains('/') || pr.name.contains('\n') {
-                return Err(err(format!("probes[{i}].name"), "must be non-empty, without '/'"));
+                return Err(err(
+                    format!("probes[{i}].name"),
+                    "must be non-empty, without '/'",
+                ));
             }
             if !pn.insert(pr.name.clone()) {
-                return Err(err(format!("probes[{i}].name"), format!("duplicate probe name {:?}", pr.name)));
+                return Err(err(
+                    format!("probes[{i}].name"),
+                    format!("duplicate probe name {:?}", pr.name),
+                ));
             }
             if !inside(pr.at) {
-                return Err(err(format!("probes[{i}].at"), format!("{:?} is outside the mesh {bounds:?}", pr.at)));
+                return Err(err(
+                    format!("probes[{i}].at"),
+                    format!("{:?} is outside the mesh {bounds:?}", pr.at),
+                ));
             }
         }
         if let Some(h) = self.output.history_interval {
             positive("output.history_interval", h)?;
         }
         non_negative("output.snapshot_interval", self.output.snapshot_interval)?;
-        Ok(Checked { scenario: self, mode, sides, materials, layers, nx, loads })
+        Ok(Checked {
+            scenario: self,
+            mode,
+            sides,
+            materials,
+            layers,
+            nx,
+            loads,
+        })
     }
 }
 
 fn time_fn(path: &str, t: &TimeSection) -> Result<TimeFn, FdmError> {
     let need = |k: &str, v: Option<f64>| -> Result<f64, FdmError> {
-        let v = v.ok_or_else(|| err(format!("{path}.{k}"), format!("required for shape {:?}", t.shape)))?;
+        let v = v.ok_or_else(|| {
+            err(
+                format!("{path}.{k}"),
+                format!("required for shape {:?}", t.shape),
+            )
+        })?;
         if !v.is_finite() {
             return Err(err(format!("{path}.{k}"), "must be finite"));
         }
@@ -750,7 +865,9 @@ fn time_fn(path: &str, t: &TimeSection) -> Result<TimeFn, FdmError> {
     };
     Ok(match t.shape.as_str() {
         "constant" => TimeFn::Constant,
-        "step" => TimeFn::Step { start: need("start", t.start)? },
+        "step" => TimeFn::Step {
+            start: need("start", t.start)?,
+        },
         "ramp" => {
             let d = need("duration", t.duration)?;
             positive(&format!("{path}.duration"), d)?;
@@ -764,7 +881,10 @@ fn time_fn(path: &str, t: &TimeSection) -> Result<TimeFn, FdmError> {
         "ricker" => {
             let f0 = need("f0", t.f0)?;
             positive(&format!("{path}.f0"), f0)?;
-            TimeFn::Ricker { f0, t0: t.t0.unwrap_or(1.2 / f0) }
+            TimeFn::Ricker {
+                f0,
+                t0: t.t0.unwrap_or(1.2 / f0),
+            }
         }
         o => {
             return Err(err(
@@ -778,7 +898,12 @@ fn time_fn(path: &str, t: &TimeSection) -> Result<TimeFn, FdmError> {
 impl Checked {
     /// The grid of the scenario.
     pub fn grid(&self) -> Grid {
-        Grid::layered(self.scenario.mesh.origin, self.scenario.mesh.width, self.nx, &self.layers)
+        Grid::layered(
+            self.scenario.mesh.origin,
+            self.scenario.mesh.width,
+            self.nx,
+            &self.layers,
+        )
     }
 
     /// The model at rest (no boundary conditions yet: [`crate::run`] applies them per stage).
@@ -796,10 +921,17 @@ impl Checked {
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                let zone = grid
-                    .zone_containing(p.at)
-                    .ok_or_else(|| err(format!("probes[{i}].at"), format!("{:?} is outside the mesh", p.at)))?;
-                Ok(Probe { name: p.name.clone(), gp: grid.nearest_gp(p.at), zone: zone.0 })
+                let zone = grid.zone_containing(p.at).ok_or_else(|| {
+                    err(
+                        format!("probes[{i}].at"),
+                        format!("{:?} is outside the mesh", p.at),
+                    )
+                })?;
+                Ok(Probe {
+                    name: p.name.clone(),
+                    gp: grid.nearest_gp(p.at),
+                    zone: zone.0,
+                })
             })
             .collect()
     }
@@ -841,7 +973,10 @@ mod tests {
 
     fn check_err(extra: &str, needle: &str) {
         let text = format!("{BASE}\n{extra}");
-        let e = Scenario::from_toml(&text).and_then(|s| s.check()).err().unwrap_or_else(|| panic!("no error for {extra}"));
+        let e = Scenario::from_toml(&text)
+            .and_then(|s| s.check())
+            .err()
+            .unwrap_or_else(|| panic!("no error for {extra}"));
         let msg = e.to_string();
         assert!(msg.contains(needle), "{msg:?} does not name {needle:?}");
     }
@@ -867,13 +1002,25 @@ mod tests {
     #[test]
     fn poisson_and_modulus_are_checked() {
         let t = BASE.replace("poisson = 0.25", "poisson = 0.5");
-        let e = Scenario::from_toml(&t).unwrap().check().unwrap_err().to_string();
+        let e = Scenario::from_toml(&t)
+            .unwrap()
+            .check()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("materials[0].poisson"), "{e}");
         let t = BASE.replace("young = 100e6", "young = -5.0");
-        let e = Scenario::from_toml(&t).unwrap().check().unwrap_err().to_string();
+        let e = Scenario::from_toml(&t)
+            .unwrap()
+            .check()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("materials[0].young"), "{e}");
         let t = BASE.replace("zone_size_y = 0.5", "zone_size_y = 0.3");
-        let e = Scenario::from_toml(&t).unwrap().check().unwrap_err().to_string();
+        let e = Scenario::from_toml(&t)
+            .unwrap()
+            .check()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("layers[0].thickness"), "{e}");
     }
 }

@@ -26,7 +26,14 @@ pub fn elastic(name: &str, e: f64, nu: f64, rho: f64) -> Material {
 }
 
 /// A homogeneous block `width x height` with `nx x ny` zones, bottom-left at `origin`.
-pub fn block(origin: [f64; 2], width: f64, height: f64, nx: usize, ny: usize, m: Material) -> Model {
+pub fn block(
+    origin: [f64; 2],
+    width: f64,
+    height: f64,
+    nx: usize,
+    ny: usize,
+    m: Material,
+) -> Model {
     let g = Grid::layered(
         origin,
         width,
@@ -88,7 +95,14 @@ pub enum Bottom {
 /// 1D column (one zone wide, lateral rollers) of the half-space material, `length` m tall with zones
 /// of `dy`, a Ricker traction pulse (f0 Hz, peak at 1.2 / f0) on the top, vertical velocity recorded
 /// at the given depths until `t_end`.
-pub fn wave_column(length: f64, dy: f64, f0: f64, depths: &[f64], bottom: Bottom, t_end: f64) -> Result<ColumnRun, FdmError> {
+pub fn wave_column(
+    length: f64,
+    dy: f64,
+    f0: f64,
+    depths: &[f64],
+    bottom: Bottom,
+    t_end: f64,
+) -> Result<ColumnRun, FdmError> {
     let ny = (length / dy).round() as usize;
     let mut m = block([0.0, -length], dy, length, 1, ny, halfspace_material());
     m.fix_group("all", FIX_X)?;
@@ -96,9 +110,17 @@ pub fn wave_column(length: f64, dy: f64, f0: f64, depths: &[f64], bottom: Bottom
         Bottom::Fixed => m.fix_group("bottom", FIX_Y)?,
         Bottom::Viscous => m.add_viscous_boundary("bottom", [0.0, -1.0], 1.33, 0.67, length)?,
     }
-    m.add_traction("top", [-1.0, 1.0], [0.0, -1e3], TimeFn::Ricker { f0, t0: 1.2 / f0 })?;
+    m.add_traction(
+        "top",
+        [-1.0, 1.0],
+        [0.0, -1e3],
+        TimeFn::Ricker { f0, t0: 1.2 / f0 },
+    )?;
     let dt = 0.5 * m.stable_dt();
-    let probes: Vec<u32> = depths.iter().map(|d| m.grid.nearest_gp([0.0, -d])).collect();
+    let probes: Vec<u32> = depths
+        .iter()
+        .map(|d| m.grid.nearest_gp([0.0, -d]))
+        .collect();
     let mut out = ColumnRun {
         t: Vec::new(),
         vy: vec![Vec::new(); depths.len()],
@@ -119,8 +141,10 @@ pub fn wave_column(length: f64, dy: f64, f0: f64, depths: &[f64], bottom: Bottom
 pub fn pwave_speed(dy: f64) -> Result<Case, FdmError> {
     let f0 = 40.0;
     let r = wave_column(30.0, dy, f0, &[5.0, 10.0], Bottom::Viscous, 0.12)?;
-    let (t1, _) = peak_time(&r.t, &r.vy[0], 0.0, 0.09).ok_or_else(|| FdmError::Input("no peak".into()))?;
-    let (t2, _) = peak_time(&r.t, &r.vy[1], 0.0, 0.12).ok_or_else(|| FdmError::Input("no peak".into()))?;
+    let (t1, _) =
+        peak_time(&r.t, &r.vy[0], 0.0, 0.09).ok_or_else(|| FdmError::Input("no peak".into()))?;
+    let (t2, _) =
+        peak_time(&r.t, &r.vy[1], 0.0, 0.12).ok_or_else(|| FdmError::Input("no peak".into()))?;
     let speed = 5.0 / (t2 - t1);
     Ok(Case::relative(
         "pwave_speed",
@@ -141,8 +165,10 @@ pub fn reflection_ratio(bottom: Bottom, dy: f64) -> Result<f64, FdmError> {
     let t_inc = t0 + 5.0 / r.cp;
     let t_ref = t0 + (2.0 * length - 5.0) / r.cp;
     let t_top = t0 + (2.0 * length + 5.0) / r.cp;
-    let (_, a_inc) = peak_time(&r.t, &r.vy[0], 0.0, 0.5 * (t_inc + t_ref)).ok_or_else(|| FdmError::Input("no incident peak".into()))?;
-    let (_, a_ref) = peak_time(&r.t, &r.vy[0], 0.5 * (t_inc + t_ref), 0.5 * (t_ref + t_top)).ok_or_else(|| FdmError::Input("no reflected peak".into()))?;
+    let (_, a_inc) = peak_time(&r.t, &r.vy[0], 0.0, 0.5 * (t_inc + t_ref))
+        .ok_or_else(|| FdmError::Input("no incident peak".into()))?;
+    let (_, a_ref) = peak_time(&r.t, &r.vy[0], 0.5 * (t_inc + t_ref), 0.5 * (t_ref + t_top))
+        .ok_or_else(|| FdmError::Input("no reflected peak".into()))?;
     Ok(a_ref / a_inc)
 }
 
@@ -232,7 +258,12 @@ pub fn xcorr_lag(a: &[f64], b: &[f64]) -> f64 {
     }
     let (y0, y1, y2) = (vals[k - 1], vals[k], vals[k + 1]);
     let den = y0 - 2.0 * y1 + y2;
-    k as f64 + if den != 0.0 { 0.5 * (y0 - y2) / den } else { 0.0 }
+    k as f64
+        + if den != 0.0 {
+            0.5 * (y0 - y2) / den
+        } else {
+            0.0
+        }
 }
 
 /// Flamant's problem: a vertical line load P = 100 kN/m on the half-space, static; half-model with
@@ -340,12 +371,21 @@ pub fn geostatic_column() -> Result<(f64, f64), FdmError> {
     // base of the subgrade body: extrapolate the body's two lowest zone rows linearly
     let nx = m.grid.nx;
     let base_row = 88; // first row above the foundation, counting from the bottom
-    let (y1, y2) = (m.grid.zone_centroid(base_row * nx)[1], m.grid.zone_centroid((base_row + 1) * nx)[1]);
-    let (s1, s2) = (m.zone_stress(base_row * nx)[1], m.zone_stress((base_row + 1) * nx)[1]);
+    let (y1, y2) = (
+        m.grid.zone_centroid(base_row * nx)[1],
+        m.grid.zone_centroid((base_row + 1) * nx)[1],
+    );
+    let (s1, s2) = (
+        m.zone_stress(base_row * nx)[1],
+        m.zone_stress((base_row + 1) * nx)[1],
+    );
     let y_base = 4.4;
     let syy = s1 + (s2 - s1) * (y_base - y1) / (y2 - y1);
     let laws = m.apply_modulus_laws(|mi| {
-        let li = layers.iter().position(|l| l.material == mi).expect("layer of material");
+        let li = layers
+            .iter()
+            .position(|l| l.material == mi)
+            .expect("layer of material");
         geostatic_p_top(&layers, &mats, li, G)
     });
     debug_assert_eq!(laws.len(), 1);
@@ -425,7 +465,11 @@ pub fn rayleigh_damping_ratio() -> Result<Case, FdmError> {
 /// 30 degrees in large-strain mode by prescribing the exact rotation increment at every grid point
 /// (`steps` increments). Value: the largest stress component it creates over the stress of a 1 %
 /// uniaxial strain (E / 100). `mode` lets the test show that small strain fails this.
-pub fn rigid_rotation(mode: StrainMode, steps: usize, prestress: [f64; 4]) -> Result<(Model, f64), FdmError> {
+pub fn rigid_rotation(
+    mode: StrainMode,
+    steps: usize,
+    prestress: [f64; 4],
+) -> Result<(Model, f64), FdmError> {
     let mut m = block([-0.5, -0.5], 1.0, 1.0, 10, 10, halfspace_material());
     m.mode = mode;
     m.fix_group("all", FIX_X | FIX_Y)?;
@@ -489,9 +533,15 @@ pub fn all_cases() -> Result<Vec<Case>, FdmError> {
     v.push(rayleigh_damping_ratio()?);
     v.push(large_strain_rigid_rotation()?);
     // put foundation_modulus_top after rayleigh_damping_ratio as in the table
-    let i = v.iter().position(|c| c.name == "foundation_modulus_top").expect("present");
+    let i = v
+        .iter()
+        .position(|c| c.name == "foundation_modulus_top")
+        .expect("present");
     let c = v.remove(i);
-    let j = v.iter().position(|c| c.name == "rayleigh_damping_ratio").expect("present");
+    let j = v
+        .iter()
+        .position(|c| c.name == "rayleigh_damping_ratio")
+        .expect("present");
     v.insert(j + 1, c);
     Ok(v)
 }

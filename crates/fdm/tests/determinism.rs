@@ -10,8 +10,18 @@ fn model() -> Model {
     soft.plastic = Some(MohrCoulomb::new(2e3, 25.0, 0.0, 1e3));
     let mats = vec![soft, elastic("stiff", 120e6, 0.25, 2000.0)];
     let layers = vec![
-        LayerSpec { name: "soft".into(), thickness: 1.0, rows: 10, material: 0 },
-        LayerSpec { name: "stiff".into(), thickness: 3.0, rows: 30, material: 1 },
+        LayerSpec {
+            name: "soft".into(),
+            thickness: 1.0,
+            rows: 10,
+            material: 0,
+        },
+        LayerSpec {
+            name: "stiff".into(),
+            thickness: 3.0,
+            rows: 30,
+            material: 1,
+        },
     ];
     let mut m = Model::new(Grid::layered([0.0, 0.0], 8.0, 80, &layers), mats);
     m.mode = StrainMode::Large;
@@ -19,10 +29,16 @@ fn model() -> Model {
     m.damping = Damping::rayleigh(0.03, 11.0);
     m.fix_group("left", FIX_X).unwrap();
     m.fix_group("right", FIX_X).unwrap();
-    m.add_viscous_boundary("bottom", [0.0, -1.0], 1.33, 0.67, 4.0).unwrap();
+    m.add_viscous_boundary("bottom", [0.0, -1.0], 1.33, 0.67, 4.0)
+        .unwrap();
     let gp = m.grid.nearest_gp([4.0, 4.0]);
-    m.loads.push(PointLoad { gp, force: [1e3, -2e5], time: TimeFn::Ricker { f0: 50.0, t0: 0.02 } });
-    m.add_traction("top", [1.0, 2.0], [0.0, -5e4], TimeFn::Constant).unwrap();
+    m.loads.push(PointLoad {
+        gp,
+        force: [1e3, -2e5],
+        time: TimeFn::Ricker { f0: 50.0, t0: 0.02 },
+    });
+    m.add_traction("top", [1.0, 2.0], [0.0, -5e4], TimeFn::Constant)
+        .unwrap();
     let top = m.group("top").unwrap()[..20].to_vec();
     let f: Vec<[f64; 2]> = top.iter().map(|&n| [n as f64, -1e3]).collect();
     m.apply_nodal_forces(&top, &f).unwrap();
@@ -35,7 +51,10 @@ fn run(threads: usize) -> Model {
 }
 
 fn run_with(threads: usize, pipeline: fdm::Pipeline) -> Model {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut m = model();
         m.pipeline = pipeline;
@@ -51,10 +70,19 @@ fn run_with(threads: usize, pipeline: fdm::Pipeline) -> Model {
 fn one_and_two_threads_give_identical_bits() {
     let a = run(1);
     let b = run(2);
-    let bits = |v: &[[f64; 2]]| v.iter().flat_map(|p| [p[0].to_bits(), p[1].to_bits()]).collect::<Vec<_>>();
+    let bits = |v: &[[f64; 2]]| {
+        v.iter()
+            .flat_map(|p| [p[0].to_bits(), p[1].to_bits()])
+            .collect::<Vec<_>>()
+    };
     assert_eq!(bits(&a.v), bits(&b.v));
     assert_eq!(bits(&a.x), bits(&b.x));
-    let sb = |m: &Model| m.stress.iter().flat_map(|z| z.iter().flat_map(|t| t.map(f64::to_bits))).collect::<Vec<_>>();
+    let sb = |m: &Model| {
+        m.stress
+            .iter()
+            .flat_map(|z| z.iter().flat_map(|t| t.map(f64::to_bits)))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(sb(&a), sb(&b));
     // and the run did something: motion and plastic stress states
     assert!(a.kinetic_energy() > 0.0);
@@ -65,10 +93,19 @@ fn one_and_two_threads_give_identical_bits() {
 fn fused_and_staged_pipelines_give_identical_bits() {
     let a = run_with(2, fdm::Pipeline::Fused);
     let b = run_with(1, fdm::Pipeline::Staged);
-    let bits = |v: &[[f64; 2]]| v.iter().flat_map(|p| [p[0].to_bits(), p[1].to_bits()]).collect::<Vec<_>>();
+    let bits = |v: &[[f64; 2]]| {
+        v.iter()
+            .flat_map(|p| [p[0].to_bits(), p[1].to_bits()])
+            .collect::<Vec<_>>()
+    };
     assert_eq!(bits(&a.v), bits(&b.v));
     assert_eq!(bits(&a.u), bits(&b.u));
-    let sb = |m: &Model| m.stress.iter().flat_map(|z| z.iter().flat_map(|t| t.map(f64::to_bits))).collect::<Vec<_>>();
+    let sb = |m: &Model| {
+        m.stress
+            .iter()
+            .flat_map(|z| z.iter().flat_map(|t| t.map(f64::to_bits)))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(sb(&a), sb(&b));
 }
 
@@ -78,7 +115,17 @@ fn fused_and_staged_pipelines_give_identical_bits() {
 fn stable_limit_separates_stable_from_unstable() {
     let energy_growth = |factor: f64| {
         let mut m = Model::new(
-            Grid::layered([0.0, 0.0], 2.0, 20, &[LayerSpec { name: "a".into(), thickness: 1.0, rows: 20, material: 0 }]),
+            Grid::layered(
+                [0.0, 0.0],
+                2.0,
+                20,
+                &[LayerSpec {
+                    name: "a".into(),
+                    thickness: 1.0,
+                    rows: 20,
+                    material: 0,
+                }],
+            ),
             vec![elastic("a", 100e6, 0.45, 2000.0)],
         );
         m.fix_group("bottom", FIX_X | FIX_Y).unwrap();

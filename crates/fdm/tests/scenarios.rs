@@ -4,7 +4,9 @@ use fdm::scenario::Scenario;
 use std::path::Path;
 
 fn scenario(name: &str) -> Scenario {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/fdm").join(name);
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/fdm")
+        .join(name);
     Scenario::read(&p).unwrap()
 }
 
@@ -23,7 +25,10 @@ fn dt_above_the_limit_is_an_error_that_prints_the_limit() {
     let mut s = scenario("lamb.toml");
     s.solver.dt = Some(1.0);
     let c = s.check().unwrap();
-    let e = fdm::run::prepare(&c, &mut |_| {}).err().expect("dt 1 s must be refused").to_string();
+    let e = fdm::run::prepare(&c, &mut |_| {})
+        .err()
+        .expect("dt 1 s must be refused")
+        .to_string();
     assert!(e.contains("solver.dt") && e.contains("stable limit"), "{e}");
 }
 
@@ -37,7 +42,10 @@ fn lamb_runs_and_records() {
     assert!(sum.dynamic_steps > 100);
     let h = record::read_history(&dir.join("lamb_history.h5")).unwrap();
     let vy = h.channel("x12.vy").unwrap();
-    assert!(vy.values.iter().any(|v| v.abs() > 1e-6), "the source point moved");
+    assert!(
+        vy.values.iter().any(|v| v.abs() > 1e-6),
+        "the source point moved"
+    );
     assert_eq!(h.time.len(), vy.values.len());
     assert!(dir.join("lamb.pvd").exists());
     std::fs::remove_dir_all(&dir).ok();

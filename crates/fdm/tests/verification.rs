@@ -5,8 +5,15 @@ use fdm::verify;
 use record::Case;
 
 fn check(c: Case) {
-    println!("{:<32} value {:>14.6e} reference {:>14.6e} err {:.4} tol {}", c.name, c.value, c.reference, c.rel_error, c.tolerance);
-    assert!(c.pass, "{} failed: value {} reference {} error {} > {}", c.name, c.value, c.reference, c.rel_error, c.tolerance);
+    println!(
+        "{:<32} value {:>14.6e} reference {:>14.6e} err {:.4} tol {}",
+        c.name, c.value, c.reference, c.rel_error, c.tolerance
+    );
+    assert!(
+        c.pass,
+        "{} failed: value {} reference {} error {} > {}",
+        c.name, c.value, c.reference, c.rel_error, c.tolerance
+    );
 }
 
 #[test]
@@ -68,7 +75,10 @@ fn flamant_refined() {
 #[test]
 fn small_strain_mode_fails_the_rigid_rotation() {
     let (_, v) = verify::rigid_rotation(fdm::StrainMode::Small, 2_000, [0.0; 4]).unwrap();
-    assert!(v > 1.0, "small strain should create large spurious stress, got {v}");
+    assert!(
+        v > 1.0,
+        "small strain should create large spurious stress, got {v}"
+    );
 }
 
 /// Jaumann rotation: a prestressed block turned by 30 degrees carries the rotated prestress.
