@@ -12,9 +12,15 @@ fn main() {
     let gen = generate(&spec);
     write_sheets(&gen, &spec, &dir).unwrap();
     let outs = outlines_from_dir(&dir, spec.pixel_size, &ImageOptions::default()).unwrap();
-    println!("{} outlines in {:.2} s", outs.len(), t.elapsed().as_secs_f64());
+    println!(
+        "{} outlines in {:.2} s",
+        outs.len(),
+        t.elapsed().as_secs_f64()
+    );
     let st: Vec<_> = outs.iter().map(|o| shape_stats(&o.points)).collect();
-    let m = |f: &dyn Fn(&ballast::geom::ShapeStats) -> f64| st.iter().map(f).sum::<f64>() / st.len() as f64;
+    let m = |f: &dyn Fn(&ballast::geom::ShapeStats) -> f64| {
+        st.iter().map(f).sum::<f64>() / st.len() as f64
+    };
     println!(
         "AR {:.3} feret ratio {:.3} convexity {:.3} circularity {:.3} roundness {:.3}",
         m(&|s| s.aspect_ratio),
@@ -25,8 +31,15 @@ fn main() {
     );
     for r in [2e-3, 3e-3, 4e-3, 5e-3, 6e-3] {
         let mut coarse = FillSpec::clump(r);
-        coarse.edge = Some(ballast::fill::EdgeDisks { depth: r, spacing: r });
-        for (name, f) in [("cluster", FillSpec::cluster(r)), ("clump", FillSpec::clump(r)), ("clump-e1", coarse)] {
+        coarse.edge = Some(ballast::fill::EdgeDisks {
+            depth: r,
+            spacing: r,
+        });
+        for (name, f) in [
+            ("cluster", FillSpec::cluster(r)),
+            ("clump", FillSpec::clump(r)),
+            ("clump-e1", coarse),
+        ] {
             let t = std::time::Instant::now();
             let q: Vec<_> = outs
                 .iter()

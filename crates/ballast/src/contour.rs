@@ -44,7 +44,11 @@ fn crossing(f: &Field, k: u64) -> P2 {
     } else {
         (f.at(i, j), f.at(i, j + 1), [0.0, 1.0])
     };
-    let t = if a != b { (a / (a - b)).clamp(0.0, 1.0) } else { 0.5 };
+    let t = if a != b {
+        (a / (a - b)).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
     [
         f.x0 + (i as f64 + t * dir[0]) * f.h,
         f.y0 + (j as f64 + t * dir[1]) * f.h,
@@ -58,9 +62,19 @@ pub fn contours(f: &Field) -> Vec<Vec<P2>> {
     for j in 0..f.ny.saturating_sub(1) {
         for i in 0..f.nx.saturating_sub(1) {
             // corners counter-clockwise: c0 BL, c1 BR, c2 TR, c3 TL; edges e_k from c_k to c_k+1
-            let c = [f.at(i, j), f.at(i + 1, j), f.at(i + 1, j + 1), f.at(i, j + 1)];
+            let c = [
+                f.at(i, j),
+                f.at(i + 1, j),
+                f.at(i + 1, j + 1),
+                f.at(i, j + 1),
+            ];
             let ins = [c[0] > 0.0, c[1] > 0.0, c[2] > 0.0, c[3] > 0.0];
-            let e = [hkey(f, i, j), vkey(f, i + 1, j), hkey(f, i, j + 1), vkey(f, i, j)];
+            let e = [
+                hkey(f, i, j),
+                vkey(f, i + 1, j),
+                hkey(f, i, j + 1),
+                vkey(f, i, j),
+            ];
             // A: edge leaves the inside going counter-clockwise; B: enters it.
             let mut a_edges = [0usize; 2];
             let mut b_edges = [0usize; 2];
@@ -86,7 +100,11 @@ pub fn contours(f: &Field) -> Vec<Vec<P2>> {
                     for &ka in &a_edges[..2] {
                         // around the corner (centre outside): A edge e_k pairs with B edge e_{k-1};
                         // through the centre (centre inside): with B edge e_{k+1}.
-                        let kb = if centre_in { (ka + 1) % 4 } else { (ka + 3) % 4 };
+                        let kb = if centre_in {
+                            (ka + 1) % 4
+                        } else {
+                            (ka + 3) % 4
+                        };
                         next.insert(e[ka], e[kb]);
                     }
                 }
@@ -128,10 +146,21 @@ mod tests {
                 let x = x0 + i as f64 * h;
                 let y = x0 + j as f64 * h;
                 let d = (x * x + y * y).sqrt();
-                v[j * n + i] = if holes { (r - d).min(d - 0.5 * r) } else { r - d };
+                v[j * n + i] = if holes {
+                    (r - d).min(d - 0.5 * r)
+                } else {
+                    r - d
+                };
             }
         }
-        Field { nx: n, ny: n, x0, y0: x0, h, v }
+        Field {
+            nx: n,
+            ny: n,
+            x0,
+            y0: x0,
+            h,
+            v,
+        }
     }
 
     #[test]
@@ -159,11 +188,25 @@ mod tests {
         let mut v = vec![-1.0; 16];
         v[5] = 1.0; // (1,1)
         v[10] = 1.0; // (2,2)
-        let f = Field { nx: 4, ny: 4, x0: 0.0, y0: 0.0, h: 1.0, v: v.clone() };
+        let f = Field {
+            nx: 4,
+            ny: 4,
+            x0: 0.0,
+            y0: 0.0,
+            h: 1.0,
+            v: v.clone(),
+        };
         assert_eq!(contours(&f).len(), 2);
         v[6] = -0.1; // still a saddle, centre mean now positive: one joined loop
         v[9] = -0.1;
-        let f = Field { nx: 4, ny: 4, x0: 0.0, y0: 0.0, h: 1.0, v };
+        let f = Field {
+            nx: 4,
+            ny: 4,
+            x0: 0.0,
+            y0: 0.0,
+            h: 1.0,
+            v,
+        };
         assert_eq!(contours(&f).len(), 1);
     }
 }

@@ -34,11 +34,7 @@ impl BallastError {
         }
     }
 
-    pub(crate) fn invalid(
-        key: &str,
-        value: impl std::fmt::Display,
-        allowed: &str,
-    ) -> BallastError {
+    pub(crate) fn invalid(key: &str, value: impl std::fmt::Display, allowed: &str) -> BallastError {
         BallastError::Invalid {
             key: key.to_string(),
             value: value.to_string(),

@@ -85,7 +85,11 @@ impl FillSpec {
 
     pub fn validate(&self, key: &str) -> Result<(), crate::BallastError> {
         let bad = |k: &str, v: f64, allowed: &str| {
-            Err(crate::BallastError::invalid(&format!("{key}.{k}"), v, allowed))
+            Err(crate::BallastError::invalid(
+                &format!("{key}.{k}"),
+                v,
+                allowed,
+            ))
         };
         if !(self.radius > 0.0 && self.radius.is_finite()) {
             return bad("radius", self.radius, "must be > 0 and finite (m)");
@@ -116,7 +120,11 @@ pub fn hex_lattice(lo: P2, hi: P2, origin: P2, pitch: f64) -> Vec<P2> {
     let j1 = ((hi[1] - origin[1]) / dy).ceil() as i64 + 1;
     let mut out = Vec::new();
     for j in j0..=j1 {
-        let shift = if j.rem_euclid(2) == 1 { 0.5 * pitch } else { 0.0 };
+        let shift = if j.rem_euclid(2) == 1 {
+            0.5 * pitch
+        } else {
+            0.0
+        };
         let y = origin[1] + j as f64 * dy;
         let i0 = ((lo[0] - origin[0] - shift) / pitch).floor() as i64 - 1;
         let i1 = ((hi[0] - origin[0] - shift) / pitch).ceil() as i64 + 1;
@@ -222,7 +230,9 @@ fn covered_intervals(disks: &[Disk], i: usize) -> Option<Vec<(f64, f64)>> {
             continue; // j inside i
         }
         let phi = dy.atan2(dx);
-        let alpha = ((ri * ri + d * d - rj * rj) / (2.0 * ri * d)).clamp(-1.0, 1.0).acos();
+        let alpha = ((ri * ri + d * d - rj * rj) / (2.0 * ri * d))
+            .clamp(-1.0, 1.0)
+            .acos();
         let a = (phi - alpha).rem_euclid(TAU);
         let b = a + 2.0 * alpha;
         if b > TAU {
@@ -265,7 +275,8 @@ pub fn union_area(disks: &[Disk]) -> (f64, f64) {
     for (i, d) in disks.iter().enumerate() {
         let (r, [cx, cy]) = (d.radius, d.centre);
         for (a, b) in free_arcs(disks, i) {
-            area += 0.5 * (r * r * (b - a) + r * cx * (b.sin() - a.sin()) - r * cy * (b.cos() - a.cos()));
+            area += 0.5
+                * (r * r * (b - a) + r * cx * (b.sin() - a.sin()) - r * cy * (b.cos() - a.cos()));
             len += r * (b - a);
         }
     }
@@ -328,7 +339,9 @@ pub fn quality(p: &[P2], disks: &[Disk]) -> FillQuality {
                 let x = x0 + i as f64 * h;
                 let f = row
                     .iter()
-                    .map(|d| d.radius - ((x - d.centre[0]).powi(2) + (y - d.centre[1]).powi(2)).sqrt())
+                    .map(|d| {
+                        d.radius - ((x - d.centre[0]).powi(2) + (y - d.centre[1]).powi(2)).sqrt()
+                    })
                     .fold(-2.0 * h, f64::max);
                 v[j * nx + i] = f;
                 if (f > 0.0) != geom::contains(p, [x, y]) {
@@ -375,8 +388,14 @@ mod tests {
         // two unit disks at distance d: union = 2 pi - lens, lens = 2 acos(d/2) - d/2 sqrt(4 - d^2)
         for &d in &[0.3, 1.0, 1.7, 1.999] {
             let disks = [
-                Disk { centre: [0.0, 0.0], radius: 1.0 },
-                Disk { centre: [d, 0.0], radius: 1.0 },
+                Disk {
+                    centre: [0.0, 0.0],
+                    radius: 1.0,
+                },
+                Disk {
+                    centre: [d, 0.0],
+                    radius: 1.0,
+                },
             ];
             let lens = 2.0 * (d / 2.0f64).acos() - 0.5 * d * (4.0 - d * d).sqrt();
             let (a, _) = union_area(&disks);
@@ -387,10 +406,22 @@ mod tests {
     #[test]
     fn nested_identical_and_separate_disks() {
         let disks = [
-            Disk { centre: [0.0, 0.0], radius: 2.0 },
-            Disk { centre: [0.5, 0.0], radius: 1.0 },
-            Disk { centre: [0.0, 0.0], radius: 2.0 },
-            Disk { centre: [10.0, 3.0], radius: 1.0 },
+            Disk {
+                centre: [0.0, 0.0],
+                radius: 2.0,
+            },
+            Disk {
+                centre: [0.5, 0.0],
+                radius: 1.0,
+            },
+            Disk {
+                centre: [0.0, 0.0],
+                radius: 2.0,
+            },
+            Disk {
+                centre: [10.0, 3.0],
+                radius: 1.0,
+            },
         ];
         let (a, l) = union_area(&disks);
         assert_relative_eq!(a, 5.0 * PI, epsilon = 1e-12);
@@ -404,7 +435,10 @@ mod tests {
         let disks: Vec<Disk> = (0..n)
             .map(|k| {
                 let t = k as f64 / n as f64 * TAU;
-                Disk { centre: [3.0 * t.cos(), 3.0 * t.sin()], radius: 1.0 }
+                Disk {
+                    centre: [3.0 * t.cos(), 3.0 * t.sin()],
+                    radius: 1.0,
+                }
             })
             .collect();
         let (a, _) = union_area(&disks);
@@ -450,5 +484,29 @@ mod tests {
         let (a, _) = union_area(&disks);
         // hexagonal packing fraction pi / (2 sqrt 3), boundary terms O(r / s)
         assert_relative_eq!(a / (s * s), PI / (2.0 * 3f64.sqrt()), epsilon = 0.01);
+    }
+}
+
+#[cfg(test)]
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The exact union area is bounded by the largest disk and the sum of disks, and does
+        /// not depend on the order of the disks.
+        #[test]
+        fn union_area_bounds_and_order(c in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0, 0.2f64..1.5), 1..12)) {
+            let d: Vec<Disk> = c.iter().map(|&(x, y, r)| Disk { centre: [x, y], radius: r }).collect();
+            let (a, _) = union_area(&d);
+            let sum: f64 = d.iter().map(|x| PI * x.radius * x.radius).sum();
+            let big = d.iter().map(|x| PI * x.radius * x.radius).fold(0.0, f64::max);
+            prop_assert!(a <= sum * (1.0 + 1e-9) && a >= big * (1.0 - 1e-9));
+            let mut rev = d.clone();
+            rev.reverse();
+            let (b, _) = union_area(&rev);
+            prop_assert!((a - b).abs() <= 1e-9 * a);
+        }
     }
 }

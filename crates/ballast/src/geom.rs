@@ -269,7 +269,14 @@ mod tests {
         let r = rect(2.0, 2.0);
         assert_relative_eq!(depth(&r, [1.0, 1.0]), 1.0);
         assert_relative_eq!(depth(&r, [3.0, 1.0]), -1.0);
-        let l = vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]];
+        let l = vec![
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 2.0],
+            [0.0, 2.0],
+        ];
         assert!(contains(&l, [0.5, 1.5]));
         assert!(!contains(&l, [1.5, 1.5]));
         assert_relative_eq!(signed_area(&convex_hull(&l)), 3.5);

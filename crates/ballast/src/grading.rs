@@ -78,6 +78,10 @@ pub struct FillToml {
     /// Disk radius (m); the paper's 4 mm.
     #[serde(default = "default_radius")]
     pub disk_radius_m: f64,
+    /// Clump only: arclength between edge disks (m); default r/2 (area error 0.2 % on the
+    /// library at r = 4 mm); r cuts the disk count by a third for 1.6 %.
+    #[serde(default)]
+    pub edge_spacing_m: Option<f64>,
 }
 
 fn default_kind() -> String {
@@ -92,6 +96,7 @@ impl Default for FillToml {
         FillToml {
             kind: default_kind(),
             disk_radius_m: default_radius(),
+            edge_spacing_m: None,
         }
     }
 }
@@ -137,8 +142,22 @@ impl GradingScenario {
                 "must be in (0, 0.05] m",
             ));
         }
+        if self.fill.kind == "cluster" && self.fill.edge_spacing_m.is_some() {
+            return Err(BallastError::invalid(
+                "fill.edge_spacing_m",
+                self.fill.edge_spacing_m.unwrap_or_default(),
+                "only for kind = \"clump\" (a cluster has no edge disks)",
+            ));
+        }
         match self.fill.kind.as_str() {
-            "clump" => Ok(FillSpec::clump(r)),
+            "clump" => {
+                let mut f = FillSpec::clump(r);
+                if let (Some(e), Some(sp)) = (f.edge.as_mut(), self.fill.edge_spacing_m) {
+                    e.spacing = sp;
+                }
+                f.validate("fill")?;
+                Ok(f)
+            }
             "cluster" => Ok(FillSpec::cluster(r)),
             k => Err(BallastError::invalid(
                 "fill.kind",
@@ -160,12 +179,20 @@ impl GradingScenario {
             if v > 0.0 && v <= hi {
                 Ok(())
             } else {
-                Err(BallastError::invalid(k, v, &format!("must be in (0, {hi}]")))
+                Err(BallastError::invalid(
+                    k,
+                    v,
+                    &format!("must be in (0, {hi}]"),
+                ))
             }
         };
         pos("selection.region_width_m", s.region_width_m, 1000.0)?;
         pos("selection.region_height_m", s.region_height_m, 100.0)?;
-        pos("selection.particle_density_kg_m3", s.particle_density_kg_m3, 20000.0)?;
+        pos(
+            "selection.particle_density_kg_m3",
+            s.particle_density_kg_m3,
+            20000.0,
+        )?;
         if !(s.bulk_density_kg_m3 > 0.0 && s.bulk_density_kg_m3 < s.particle_density_kg_m3) {
             return Err(BallastError::invalid(
                 "selection.bulk_density_kg_m3",
@@ -276,7 +303,10 @@ impl GradingToml {
         }
         if (target[n - 1] - 100.0).abs() > 1e-9 {
             return Err(BallastError::invalid(
-                &format!("grading target at the largest sieve ({} mm)", self.sieves_mm[n - 1]),
+                &format!(
+                    "grading target at the largest sieve ({} mm)",
+                    self.sieves_mm[n - 1]
+                ),
                 target[n - 1],
                 "must be 100 %: every stone passes the largest sieve",
             ));
@@ -549,7 +579,9 @@ particle_density_kg_m3 = 2600.0
         let e = s.validate().unwrap_err().to_string();
         assert!(e.contains("grading.max_percent[0]"), "{e}");
         let t = toml_text().replace("seed = 1", "seed = 1\ncolour = 3");
-        let e = toml::from_str::<GradingScenario>(&t).unwrap_err().to_string();
+        let e = toml::from_str::<GradingScenario>(&t)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("colour"), "{e}");
         let t = toml_text()
             .replace("92.0, 100.0]", "92.0, 99.0]")
@@ -558,10 +590,18 @@ particle_density_kg_m3 = 2600.0
         assert!(s.validate().unwrap_err().to_string().contains("100 %"));
         let t = toml_text().replace("bulk_density_kg_m3 = 1850.0", "bulk_density_kg_m3 = 2700.0");
         let s: GradingScenario = toml::from_str(&t).unwrap();
-        assert!(s.validate().unwrap_err().to_string().contains("bulk_density"));
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("bulk_density"));
         let t = toml_text().replace("finest_size_mm = 16.0", "finest_size_mm = 6.0");
         let s: GradingScenario = toml::from_str(&t).unwrap();
-        assert!(s.validate().unwrap_err().to_string().contains("finest_size_mm"));
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("finest_size_mm"));
     }
 
     #[test]

@@ -118,7 +118,11 @@ pub fn otsu(img: &Grey) -> f64 {
         hist[(x.clamp(0.0, 1.0) * 255.0).round() as usize] += 1;
     }
     let total = img.v.len() as f64;
-    let sum_all: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| i as f64 * c as f64)
+        .sum();
     let (mut w0, mut sum0) = (0.0, 0.0);
     let (mut best, mut best_lo, mut best_hi) = (-1.0, 127usize, 127usize);
     for (t, &c) in hist.iter().enumerate().take(255) {
@@ -154,7 +158,11 @@ mod tests {
         for x in v.iter_mut().take(60) {
             *x = 0.1;
         }
-        let g = Grey { width: 20, height: 10, v };
+        let g = Grey {
+            width: 20,
+            height: 10,
+            v,
+        };
         write_png(&p, &g).unwrap();
         let r = read_png(&p).unwrap();
         assert_eq!((r.width, r.height), (20, 10));
@@ -163,7 +171,11 @@ mod tests {
         }
         let t = otsu(&r);
         assert!(t > 0.1 && t < 0.9, "{t}");
-        let bin = Grey { width: 2, height: 1, v: vec![0.0, 1.0] };
+        let bin = Grey {
+            width: 2,
+            height: 1,
+            v: vec![0.0, 1.0],
+        };
         assert!((otsu(&bin) - 0.5).abs() < 0.01, "{}", otsu(&bin));
         assert!(read_png(&dir.join("missing.png")).is_err());
         std::fs::write(dir.join("bad.png"), b"not a png").unwrap();

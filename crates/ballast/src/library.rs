@@ -147,7 +147,10 @@ pub fn outlines_from_grey(
             }
         }
         let touches = lp.iter().any(|p| {
-            p[0] < 0.6 * scale || p[1] < 0.6 * scale || p[0] > wx - 0.6 * scale || p[1] > hy - 0.6 * scale
+            p[0] < 0.6 * scale
+                || p[1] < 0.6 * scale
+                || p[0] > wx - 0.6 * scale
+                || p[1] > hy - 0.6 * scale
         });
         let simp = douglas_peucker_closed(lp, opts.simplify_px * scale);
         let c = geom::centroid(&simp);
@@ -304,18 +307,33 @@ mod tests {
                 }
             }
         }
-        Grey { width: w, height: h, v }
+        Grey {
+            width: w,
+            height: h,
+            v,
+        }
     }
 
     #[test]
     fn extracts_two_stones_with_areas_and_hole() {
         let s = 1e-3;
-        let opts = ImageOptions { simplify_px: 0.1, ..Default::default() };
+        let opts = ImageOptions {
+            simplify_px: 0.1,
+            ..Default::default()
+        };
         let o = outlines_from_grey(&test_image(), s, &opts, "t").unwrap();
         assert_eq!(o.len(), 2);
-        let (disk, sq) = if o[0].holes == 0 { (&o[0], &o[1]) } else { (&o[1], &o[0]) };
+        let (disk, sq) = if o[0].holes == 0 {
+            (&o[0], &o[1])
+        } else {
+            (&o[1], &o[0])
+        };
         // binary marching squares cuts pixel corners: area within 1 % of the true one
-        assert_relative_eq!(disk.area, std::f64::consts::PI * 0.02f64.powi(2), max_relative = 0.01);
+        assert_relative_eq!(
+            disk.area,
+            std::f64::consts::PI * 0.02f64.powi(2),
+            max_relative = 0.01
+        );
         assert_relative_eq!(sq.area, 0.04f64.powi(2), max_relative = 0.01);
         assert_eq!(sq.holes, 1);
         assert_relative_eq!(sq.hole_area, 1e-4, max_relative = 0.05);
@@ -336,7 +354,10 @@ mod tests {
         assert_eq!(o.len(), 2);
         let e = outlines_from_grey(&img, -1.0, &ImageOptions::default(), "t").unwrap_err();
         assert!(e.to_string().contains("scale"));
-        let opts = ImageOptions { threshold: Threshold::Fixed(1.5), ..Default::default() };
+        let opts = ImageOptions {
+            threshold: Threshold::Fixed(1.5),
+            ..Default::default()
+        };
         assert!(outlines_from_grey(&img, 1.0, &opts, "t").is_err());
     }
 
@@ -349,6 +370,11 @@ mod tests {
         assert_relative_eq!(s.inertia_per_thickness(1.0), 1e-4 / 6.0, epsilon = 1e-12);
         // interior lattice disks have six touching neighbours
         let pairs = s.touching_pairs(4e-6);
-        assert!(pairs.len() > 2 * s.disks.len(), "{} {}", pairs.len(), s.disks.len());
+        assert!(
+            pairs.len() > 2 * s.disks.len(),
+            "{} {}",
+            pairs.len(),
+            s.disks.len()
+        );
     }
 }

@@ -78,7 +78,11 @@ pub fn fourier_outline(sp: &Spectrum, rng: &mut SplitMix64, n_vertices: usize) -
         let pts: Vec<P2> = (0..n_vertices)
             .map(|k| {
                 let t = k as f64 / n_vertices as f64 * TAU;
-                let r = 1.0 + modes.iter().map(|&(n, d, ph)| d * (n * t - ph).cos()).sum::<f64>();
+                let r = 1.0
+                    + modes
+                        .iter()
+                        .map(|&(n, d, ph)| d * (n * t - ph).cos())
+                        .sum::<f64>();
                 [r * t.cos(), r * t.sin()]
             })
             .collect();
@@ -142,9 +146,22 @@ pub fn generate(spec: &LibrarySpec) -> Vec<Vec<P2>> {
 /// supersampling with scanline spans, added into `cov`.
 fn rasterise(p: &[P2], off: P2, px: f64, img_w: usize, img_h: usize, cov: &mut [f64]) {
     const S: usize = 4;
-    let q: Vec<P2> = p.iter().map(|v| [v[0] / px + off[0], v[1] / px + off[1]]).collect();
-    let ylo = q.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min).floor().max(0.0) as usize;
-    let yhi = (q.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max).ceil() as usize).min(img_h);
+    let q: Vec<P2> = p
+        .iter()
+        .map(|v| [v[0] / px + off[0], v[1] / px + off[1]])
+        .collect();
+    let ylo = q
+        .iter()
+        .map(|v| v[1])
+        .fold(f64::INFINITY, f64::min)
+        .floor()
+        .max(0.0) as usize;
+    let yhi = (q
+        .iter()
+        .map(|v| v[1])
+        .fold(f64::NEG_INFINITY, f64::max)
+        .ceil() as usize)
+        .min(img_h);
     let n = q.len();
     let mut xs = Vec::new();
     for yrow in ylo..yhi {
@@ -272,7 +289,10 @@ mod tests {
 
     #[test]
     fn outlines_are_simple_and_deterministic() {
-        let sp = LibrarySpec { count: 5, ..LibrarySpec::shipped() };
+        let sp = LibrarySpec {
+            count: 5,
+            ..LibrarySpec::shipped()
+        };
         let a = generate(&sp);
         let b = generate(&sp);
         assert_eq!(a, b);

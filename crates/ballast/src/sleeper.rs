@@ -79,12 +79,21 @@ pub struct SleeperTemplate {
 /// lattice point at (0, r).
 fn lattice_fill(outline: &[P2], r: f64, pitch: f64) -> Vec<Disk> {
     let xl = outline.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
-    let xh = outline.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max);
-    let yh = outline.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+    let xh = outline
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let yh = outline
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::NEG_INFINITY, f64::max);
     hex_lattice([xl, 0.0], [xh, yh], [0.0, r], pitch)
         .into_iter()
         .filter(|c| geom::depth(outline, *c) >= r * (1.0 - 1e-9))
-        .map(|c| Disk { centre: c, radius: r })
+        .map(|c| Disk {
+            centre: c,
+            radius: r,
+        })
         .collect()
 }
 
@@ -163,8 +172,16 @@ mod tests {
         let s = SleeperTemplate::build(&SleeperSpec::type_iii()).unwrap();
         assert_eq!(s.disks.len(), 548, "pitch {}", s.pitch);
         // Table 3: 3129 and 3184 kg/m^3
-        assert!((s.disk_density / 3129.0 - 1.0).abs() < 1e-3, "{}", s.disk_density);
-        assert!((s.fastener_density - 3184.0).abs() < 1.0, "{}", s.fastener_density);
+        assert!(
+            (s.disk_density / 3129.0 - 1.0).abs() < 1e-3,
+            "{}",
+            s.disk_density
+        );
+        assert!(
+            (s.fastener_density - 3184.0).abs() < 1.0,
+            "{}",
+            s.fastener_density
+        );
         for d in &s.disks {
             assert!(geom::depth(&s.outline, d.centre) >= 0.005 * (1.0 - 1e-6));
         }

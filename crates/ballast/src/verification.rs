@@ -13,7 +13,8 @@ use record::{Case, Report};
 use std::f64::consts::PI;
 use std::path::Path;
 
-pub const CHINA_BED: &str = include_str!("../../../scenarios/ballast/grading-china-heavy-haul.toml");
+pub const CHINA_BED: &str =
+    include_str!("../../../scenarios/ballast/grading-china-heavy-haul.toml");
 pub const CHINA_SHEAR_BOX: &str =
     include_str!("../../../scenarios/ballast/grading-china-shear-box.toml");
 pub const EN13450: &str = include_str!("../../../scenarios/ballast/grading-en13450.toml");
@@ -46,7 +47,10 @@ impl LibraryRoundTrip {
     }
 
     pub fn stats(&self) -> Vec<ShapeStats> {
-        self.outlines.iter().map(|o| geom::shape_stats(&o.points)).collect()
+        self.outlines
+            .iter()
+            .map(|o| geom::shape_stats(&o.points))
+            .collect()
     }
 }
 
@@ -72,9 +76,15 @@ pub fn library_round_trip(dir: &Path) -> Result<LibraryRoundTrip, BallastError> 
         let best = placed
             .iter()
             .enumerate()
-            .filter(|(_, p)| p.file.file_name().map(|f| f.to_string_lossy() == file).unwrap_or(false))
+            .filter(|(_, p)| {
+                p.file
+                    .file_name()
+                    .map(|f| f.to_string_lossy() == file)
+                    .unwrap_or(false)
+            })
             .min_by(|a, b| {
-                geom::dist(a.1.position, o.position).total_cmp(&geom::dist(b.1.position, o.position))
+                geom::dist(a.1.position, o.position)
+                    .total_cmp(&geom::dist(b.1.position, o.position))
             })
             .map(|(i, _)| i);
         match best {
@@ -189,8 +199,19 @@ pub fn suite() -> Report {
             }
         }
         Err(e) => {
-            for n in ["image_path_area_error", "fill_area_error_r4mm", "grading_max_deviation"] {
-                rep.push(Case::absolute(n, nan, 0.0, 0.05, "-", &format!("library failed: {e}")));
+            for n in [
+                "image_path_area_error",
+                "fill_area_error_r4mm",
+                "grading_max_deviation",
+            ] {
+                rep.push(Case::absolute(
+                    n,
+                    nan,
+                    0.0,
+                    0.05,
+                    "-",
+                    &format!("library failed: {e}"),
+                ));
             }
         }
     }
@@ -221,7 +242,14 @@ pub fn suite() -> Report {
                 "paper Table 3: 3184 kg/m^3 from 4 kg, r = 20 mm, at 1.0 m thickness",
             ));
         }
-        Err(e) => rep.push(Case::relative("sleeper_disk_count", nan, 548.0, 0.0, "-", &e.to_string())),
+        Err(e) => rep.push(Case::relative(
+            "sleeper_disk_count",
+            nan,
+            548.0,
+            0.0,
+            "-",
+            &e.to_string(),
+        )),
     }
     rep
 }

@@ -1,0 +1,105 @@
+//! The ballast verification cases with the tolerances of `ballast::verification::suite`.
+
+use ballast::fill::FillSpec;
+use ballast::grading::GradingScenario;
+use ballast::image::read_png;
+use ballast::shapes::{generate, write_sheets, LibrarySpec};
+use ballast::verification::{self, fill_qualities, grading_run, library_round_trip};
+use std::path::Path;
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("ballast-test-{name}-{}", std::process::id()))
+}
+
+#[test]
+fn suite_passes_and_names_the_issue_cases() {
+    let r = verification::suite();
+    assert!(r.all_pass(), "{}", r.table());
+    for n in ["fill_area_error_r4mm", "grading_max_deviation"] {
+        assert!(r.case(n).is_some(), "missing case {n}");
+    }
+}
+
+#[test]
+fn library_fill_and_grading_tolerances() {
+    let dir = tmp("lib");
+    let lib = library_round_trip(&dir).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(lib.outlines.len(), LibrarySpec::shipped().count);
+    assert!(lib.mean_area_error() <= 0.01, "{}", lib.mean_area_error());
+    assert!(lib
+        .outlines
+        .iter()
+        .all(|o| o.holes == 0 && !o.touches_border));
+    let shapes = lib.shapes();
+    let q = fill_qualities(&shapes, &FillSpec::clump(0.004));
+    let e = q.iter().map(|x| x.area_error).sum::<f64>() / q.len() as f64;
+    assert!(e <= 0.05, "fill_area_error_r4mm {e}");
+    // the touching fill (the paper's Fig. 2) fails this tolerance, as the packing fraction says
+    let qc = fill_qualities(&shapes, &FillSpec::cluster(0.004));
+    let ec = qc.iter().map(|x| x.area_error).sum::<f64>() / qc.len() as f64;
+    assert!(ec > 0.05 && ec < 0.15, "{ec}");
+    for text in [
+        verification::CHINA_BED,
+        verification::CHINA_SHEAR_BOX,
+        verification::EN13450,
+        verification::AREMA_4A,
+    ] {
+        let r = grading_run(text, &shapes).unwrap();
+        assert!(r.max_deviation <= 0.05, "{}", r.table());
+    }
+}
+
+#[test]
+fn shipped_sheets_are_what_the_generator_makes() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ballast/library");
+    let dir = tmp("sheets");
+    let spec = LibrarySpec::shipped();
+    let placed = write_sheets(&generate(&spec), &spec, &dir).unwrap();
+    let mut files: Vec<_> = placed.iter().map(|p| p.file.clone()).collect();
+    files.dedup();
+    for f in files {
+        let name = f.file_name().unwrap();
+        let a = read_png(&f).unwrap();
+        let b = read_png(&shipped.join(name)).unwrap();
+        assert_eq!(a, b, "{name:?} differs from the shipped sheet");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn shipped_scenarios_parse() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ballast");
+    for f in [
+        "grading-china-heavy-haul.toml",
+        "grading-china-shear-box.toml",
+        "grading-en13450.toml",
+        "grading-arema-4a.toml",
+    ] {
+        let s = GradingScenario::from_file(&root.join(f)).unwrap();
+        s.fill_spec().unwrap();
+    }
+    let e = GradingScenario::from_file(&root.join("missing.toml")).unwrap_err();
+    assert!(e.to_string().contains("missing.toml"));
+}
+
+#[test]
+fn user_photographs_directory_path() {
+    // a user's directory: one RGB-free greyscale silhouette written by the crate, plus junk
+    let dir = tmp("photos");
+    let spec = LibrarySpec {
+        count: 3,
+        ..LibrarySpec::shipped()
+    };
+    write_sheets(&generate(&spec), &spec, &dir).unwrap();
+    std::fs::write(dir.join("notes.txt"), "not an image").unwrap();
+    let o =
+        ballast::library::outlines_from_dir(&dir, spec.pixel_size, &Default::default()).unwrap();
+    assert_eq!(o.len(), 3);
+    let empty = tmp("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let e = ballast::library::outlines_from_dir(&empty, 1e-3, &Default::default()).unwrap_err();
+    assert!(e.to_string().contains(".png"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_dir_all(&empty).ok();
+}
