@@ -47,7 +47,7 @@ pub enum FdmError {
     #[error("cannot parse scenario: {0}")]
     Parse(String),
     /// A requested time step above the stable limit.
-    #[error("time step {requested:e} s is above the stable limit {limit:e} s")]
+    #[error("time step {requested:.4e} s is above the stable limit {limit:.4e} s")]
     TimeStep {
         /// Requested step, s.
         requested: f64,
@@ -82,11 +82,11 @@ pub enum FdmError {
     #[error("output: {0}")]
     Record(#[from] record::RecordError),
     /// File error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {err}")]
     Io {
         /// File.
         path: String,
-        /// Cause.
-        source: std::io::Error,
+        /// Cause (not a `source`: the message already carries it).
+        err: std::io::Error,
     },
 }

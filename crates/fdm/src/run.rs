@@ -105,6 +105,22 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
         });
     }
     m.fix = fixities(c, &m, false);
+    if let Some(dt) = s.solver.dt {
+        // early check with the initial moduli (the final one, after the modulus law, boundaries
+        // and damping are in place, is below), so a hopeless step fails before the static stage
+        let saved = m.damping;
+        if s.damping.ratio > 0.0 {
+            m.damping = Damping::rayleigh(s.damping.ratio, s.damping.frequency.unwrap_or(1.0));
+        }
+        let early = m.stable_dt();
+        m.damping = saved;
+        if dt > early {
+            return Err(FdmError::Scenario {
+                path: "solver.dt".into(),
+                msg: format!("{dt:.4e} s is above the stable limit {early:.4e} s"),
+            });
+        }
+    }
     let mut static_steps = 0;
     let mut e0 = Vec::new();
     if geostatic {
@@ -204,7 +220,7 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             if dt > dt_limit {
                 return Err(FdmError::Scenario {
                     path: "solver.dt".into(),
-                    msg: format!("{dt:e} s is above the stable limit {dt_limit:e} s"),
+                    msg: format!("{dt:.4e} s is above the stable limit {dt_limit:.4e} s"),
                 });
             }
             dt

@@ -518,7 +518,7 @@ impl Scenario {
     pub fn read(path: &std::path::Path) -> Result<Scenario, FdmError> {
         let text = std::fs::read_to_string(path).map_err(|e| FdmError::Io {
             path: path.display().to_string(),
-            source: e,
+            err: e,
         })?;
         Scenario::from_toml(&text)
     }
