@@ -3,11 +3,13 @@
 //! The paper couples PFC and FLAC through sockets, exchanging coordinates and velocities one
 //! way and contact forces the other, every step, with the same dt (section 2.3, Fig. 8). Here:
 //!
-//! * [`FdmSide`] and [`DemSide`]: what a solver implements (it never opens a socket);
-//! * [`run_fdm`], [`run_dem`]: the handshake and the strict lockstep loop over any
-//!   [`Transport`]; [`listen_and_serve_fdm`] / [`connect_and_run_dem`] over TCP;
-//!   [`run_in_process`] over the in-memory channel (the same code, so the two runs are
-//!   bit-identical);
+//! * [`FdmParticipant`] and [`DemParticipant`]: the participants step by step, in preCICE's
+//!   shape (initialize, is-coupling-ongoing, exchange, checkpoint, finalize), for a solver
+//!   that keeps its own loop; every protocol rule lives here;
+//! * [`FdmSide`] and [`DemSide`]: the same as traits, for a solver that lets the participant
+//!   drive: [`run_fdm`], [`run_dem`] over any [`Transport`]; [`listen_and_serve_fdm`] /
+//!   [`connect_and_run_dem`] over TCP; [`run_in_process`] over the in-memory channel (the
+//!   same code, so the two runs are bit-identical);
 //! * [`mapping`]: the one place where segment contact forces become nodal forces per metre
 //!   (lever rule, slice thickness);
 //! * coordinated checkpoints ([`Schedule::checkpoint_at`]) and faults (peer death, timeouts,
@@ -37,8 +39,8 @@ pub mod transport;
 pub use error::{CouplingError, SideError, TransportError};
 pub use mapping::{segment_forces_to_points, SegmentContact};
 pub use participant::{
-    checkpoint_tag, connect_and_run_dem, fdm_handshake, fdm_loop, listen_and_serve_fdm,
-    random_token, run_dem, run_fdm, run_in_process, serve_fdm_tcp, DemSide, FdmSide, RunSummary,
-    Schedule, SideConfig, Timings,
+    accept_fdm, checkpoint_tag, connect_and_run_dem, fdm_handshake, listen_and_serve_fdm,
+    random_token, run_dem, run_fdm, run_in_process, serve_fdm_tcp, DemEvent, DemParticipant,
+    DemSide, FdmParticipant, FdmSide, RunSummary, Schedule, SideConfig, Timings,
 };
 pub use transport::{mem_pair, MemTransport, TcpOptions, TcpServer, TcpTransport, Transport};

@@ -226,13 +226,13 @@ fn check_finite(step: u64, what: &'static str, v: &[[f64; 2]]) -> Result<(), Cou
     }
 }
 
-/// The FDM server's handshake: the DEM client's hello first, then ours.
-pub fn fdm_handshake<S: FdmSide + ?Sized, T: Transport>(
-    side: &S,
+/// The FDM server's handshake: the DEM client's hello first, then ours. `step` is the step the
+/// FDM model is at.
+pub fn fdm_handshake<T: Transport>(
     t: &mut T,
     cfg: &SideConfig,
+    step: u64,
 ) -> Result<Hello, CouplingError> {
-    let step = side.step();
     let r = receive_hello(t, cfg, Role::DemClient, step).and_then(|peer| {
         t.send(&Message::Hello(cfg.hello(Role::FdmServer, step)))
             .map_err(transport(step, "sending Hello"))?;
@@ -241,81 +241,221 @@ pub fn fdm_handshake<S: FdmSide + ?Sized, T: Transport>(
     r.map_err(|e| abort(t, e))
 }
 
-/// The FDM server's loop after the handshake: interface, steps, checkpoints, finish.
-pub fn fdm_loop<S: FdmSide + ?Sized, T: Transport>(
-    side: &mut S,
-    t: &mut T,
-    peer: Hello,
-    sched: &Schedule,
-) -> Result<RunSummary, CouplingError> {
-    let r = fdm_loop_inner(side, t, peer, sched);
-    r.map_err(|e| abort(t, e))
+/// Splits a method's wall time between the solver (since the participant last returned) and
+/// the wire (inside the method).
+struct Clock {
+    timings: Timings,
+    last: Instant,
 }
 
-fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
-    side: &mut S,
-    t: &mut T,
-    peer: Hello,
-    sched: &Schedule,
-) -> Result<RunSummary, CouplingError> {
-    let start = side.step();
-    if sched.end_step < start {
-        return Err(CouplingError::Config(format!(
-            "end step {} is before the model's step {start}",
-            sched.end_step
-        )));
+impl Clock {
+    fn new() -> Clock {
+        Clock {
+            timings: Timings::default(),
+            last: Instant::now(),
+        }
     }
-    let desc = side.interface();
-    let n_points = desc.ids.len();
-    t.send(&Message::InterfaceDescription(desc))
-        .map_err(transport(start, "sending InterfaceDescription"))?;
-    let mut checkpoints = Vec::new();
-    let mut timings = Timings::default();
-    let mut n = start;
-    loop {
-        if sched.checkpoint_at.contains(&n) {
-            let tag = checkpoint_tag(n);
-            let c = Checkpoint { step: n, tag };
-            t.send(&Message::CheckpointRequest(c.clone()))
+    /// Entering a participant method: the time since the last return was the solver's.
+    fn enter(&mut self) {
+        let now = Instant::now();
+        self.timings.solver += now - self.last;
+        self.last = now;
+    }
+    /// Leaving it: the time inside was the wire's.
+    fn leave(&mut self) {
+        let now = Instant::now();
+        self.timings.wire += now - self.last;
+        self.last = now;
+    }
+}
+
+/// The FDM server's participant, step by step (preCICE's shape: the solver keeps its loop).
+///
+/// ```text
+/// let mut p = FdmParticipant::initialize(transport, &cfg, model.interface(), model.step(), sched)?;
+/// while p.is_coupling_ongoing() {
+///     if p.checkpoint_due().is_some() { p.checkpoint(|tag| model.save(tag))?; }
+///     let f = p.exchange(model.time(), x, v)?;      // sends x_n, v_n; returns F_n
+///     model.apply(f); model.advance().map_err(|e| p.fail("advance", e))?;
+/// }
+/// if p.checkpoint_due().is_some() { p.checkpoint(|tag| model.save(tag))?; }
+/// let summary = p.finalize()?;
+/// ```
+/// Every error it returns has already been told to the peer (an Abort with the reason),
+/// unless the peer is the one that aborted or is gone.
+pub struct FdmParticipant<T: Transport> {
+    t: T,
+    peer: Hello,
+    n_points: usize,
+    /// The next step to exchange (steps completed by the model, once it has advanced).
+    next: u64,
+    /// The step the model is working on (named in errors).
+    working: u64,
+    end_step: u64,
+    checkpoint_at: Vec<u64>,
+    checkpoints: Vec<Checkpoint>,
+    forces: Vec<[f64; 2]>,
+    clock: Clock,
+}
+
+impl<T: Transport> FdmParticipant<T> {
+    /// Handshake, then the interface description. `step` is the step the model is at (0, or n
+    /// after restoring checkpoint n); the run ends when `sched.end_step` steps are completed.
+    pub fn initialize(
+        mut t: T,
+        cfg: &SideConfig,
+        interface: InterfaceDescription,
+        step: u64,
+        sched: &Schedule,
+    ) -> Result<Self, CouplingError> {
+        let peer = fdm_handshake(&mut t, cfg, step)?;
+        Self::after_handshake(t, peer, interface, step, sched)
+    }
+
+    /// For a transport whose handshake is done ([`fdm_handshake`]): sends the interface.
+    pub fn after_handshake(
+        mut t: T,
+        peer: Hello,
+        interface: InterfaceDescription,
+        step: u64,
+        sched: &Schedule,
+    ) -> Result<Self, CouplingError> {
+        if sched.end_step < step {
+            let e = CouplingError::Config(format!(
+                "end step {} is before the model's step {step}",
+                sched.end_step
+            ));
+            return Err(abort(&mut t, e));
+        }
+        let n_points = interface.ids.len();
+        if let Err(e) = t.send(&Message::InterfaceDescription(interface)) {
+            let e = transport(step, "sending InterfaceDescription")(e);
+            return Err(abort(&mut t, e));
+        }
+        Ok(FdmParticipant {
+            t,
+            peer,
+            n_points,
+            next: step,
+            working: step,
+            end_step: sched.end_step,
+            checkpoint_at: sched.checkpoint_at.clone(),
+            checkpoints: Vec::new(),
+            forces: vec![[0.0; 2]; n_points],
+            clock: Clock::new(),
+        })
+    }
+
+    /// The peer's hello.
+    pub fn peer(&self) -> &Hello {
+        &self.peer
+    }
+
+    /// The step the next exchange is for.
+    pub fn step(&self) -> u64 {
+        self.next
+    }
+
+    /// True while steps remain before the schedule's end.
+    pub fn is_coupling_ongoing(&self) -> bool {
+        self.next < self.end_step
+    }
+
+    /// The tag of a checkpoint scheduled at the current step and not yet taken.
+    pub fn checkpoint_due(&self) -> Option<String> {
+        let taken = self.checkpoints.last().map(|c| c.step) == Some(self.next);
+        (self.checkpoint_at.contains(&self.next) && !taken).then(|| checkpoint_tag(self.next))
+    }
+
+    /// Coordinated checkpoint at the current step: asks the DEM side to save, calls `save`
+    /// with the tag for our own state, and waits for the DEM side's acknowledgement.
+    pub fn checkpoint(
+        &mut self,
+        save: impl FnOnce(&str) -> Result<(), SideError>,
+    ) -> Result<(), CouplingError> {
+        self.clock.enter();
+        let n = self.next;
+        self.working = n;
+        let c = Checkpoint {
+            step: n,
+            tag: checkpoint_tag(n),
+        };
+        let r = (|| {
+            self.t
+                .send(&Message::CheckpointRequest(c.clone()))
                 .map_err(transport(n, "sending CheckpointRequest"))?;
-            side.checkpoint(&c.tag)
-                .map_err(|source| CouplingError::Solver {
-                    step: n,
-                    side: Role::FdmServer,
-                    during: "checkpoint",
-                    source,
-                })?;
-            match t
+            save(&c.tag).map_err(|source| CouplingError::Solver {
+                step: n,
+                side: Role::FdmServer,
+                during: "checkpoint",
+                source,
+            })?;
+            match self
+                .t
                 .recv()
                 .map_err(transport(n, "waiting for CheckpointAck"))?
             {
-                Message::CheckpointAck(a) if a == c => {}
-                Message::CheckpointAck(a) => {
-                    return Err(CouplingError::CheckpointMismatch {
-                        step: n,
-                        got_step: a.step,
-                        got_tag: a.tag,
-                        want_tag: c.tag,
-                    })
-                }
-                Message::Abort { step, reason } => {
-                    return Err(CouplingError::PeerAborted { step, reason })
-                }
-                other => {
-                    return Err(CouplingError::Unexpected {
-                        step: n,
-                        expected: "CheckpointAck",
-                        got: kind_name(&other),
-                    })
-                }
+                Message::CheckpointAck(a) if a == c => Ok(()),
+                Message::CheckpointAck(a) => Err(CouplingError::CheckpointMismatch {
+                    step: n,
+                    got_step: a.step,
+                    got_tag: a.tag,
+                    want_tag: c.tag.clone(),
+                }),
+                Message::Abort { step, reason } => Err(CouplingError::PeerAborted { step, reason }),
+                other => Err(CouplingError::Unexpected {
+                    step: n,
+                    expected: "CheckpointAck",
+                    got: kind_name(&other),
+                }),
             }
-            checkpoints.push(c);
+        })();
+        self.clock.leave();
+        match r {
+            Ok(()) => {
+                self.checkpoints.push(c);
+                Ok(())
+            }
+            Err(e) => Err(abort(&mut self.t, e)),
         }
-        if n == sched.end_step {
-            break;
+    }
+
+    /// Step n's exchange: sends x_n, v_n (checked finite, one per coupling point) and returns
+    /// the DEM side's F_n (N/m, one per coupling point). Afterwards the model applies F_n and
+    /// advances to n+1.
+    pub fn exchange(
+        &mut self,
+        time: f64,
+        coords: Vec<[f64; 2]>,
+        velocities: Vec<[f64; 2]>,
+    ) -> Result<&[[f64; 2]], CouplingError> {
+        self.clock.enter();
+        let r = self.exchange_inner(time, coords, velocities);
+        self.clock.leave();
+        match r {
+            Ok(()) => {
+                self.clock.timings.steps += 1;
+                self.next += 1;
+                Ok(&self.forces)
+            }
+            Err(e) => Err(abort(&mut self.t, e)),
         }
-        let t_a = Instant::now();
-        let (coords, velocities) = side.state();
+    }
+
+    fn exchange_inner(
+        &mut self,
+        time: f64,
+        coords: Vec<[f64; 2]>,
+        velocities: Vec<[f64; 2]>,
+    ) -> Result<(), CouplingError> {
+        let (n, n_points) = (self.next, self.n_points);
+        self.working = n;
+        if n >= self.end_step {
+            return Err(CouplingError::Config(format!(
+                "exchange for step {n} after the schedule's end step {}",
+                self.end_step
+            )));
+        }
         if coords.len() != n_points || velocities.len() != n_points {
             return Err(CouplingError::Config(format!(
                 "step {n}: the FDM side gives {} coordinates and {} velocities for {n_points} coupling points",
@@ -325,16 +465,19 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
         }
         check_finite(n, "the FDM coupling-point coordinates", &coords)?;
         check_finite(n, "the FDM coupling-point velocities", &velocities)?;
-        let time = side.time();
-        let t_b = Instant::now();
-        t.send(&Message::StepState(StepState {
-            step: n,
-            time,
-            coords,
-            velocities,
-        }))
-        .map_err(transport(n, "sending StepState"))?;
-        let forces = match t.recv().map_err(transport(n, "waiting for StepForces"))? {
+        self.t
+            .send(&Message::StepState(StepState {
+                step: n,
+                time,
+                coords,
+                velocities,
+            }))
+            .map_err(transport(n, "sending StepState"))?;
+        let f = match self
+            .t
+            .recv()
+            .map_err(transport(n, "waiting for StepForces"))?
+        {
             Message::StepForces(f) => f,
             Message::Abort { step, reason } => {
                 return Err(CouplingError::PeerAborted { step, reason })
@@ -347,88 +490,122 @@ fn fdm_loop_inner<S: FdmSide + ?Sized, T: Transport>(
                 })
             }
         };
-        if forces.step != n {
+        if f.step != n {
             return Err(CouplingError::StepMismatch {
                 step: n,
-                got: forces.step,
+                got: f.step,
                 what: "StepForces",
             });
         }
-        if forces.forces.len() != n_points {
+        if f.forces.len() != n_points {
             return Err(CouplingError::PointCount {
                 step: n,
                 what: "StepForces",
-                got: forces.forces.len(),
+                got: f.forces.len(),
                 expected: n_points,
             });
         }
-        let t_c = Instant::now();
-        side.apply_forces(&forces.forces);
-        side.advance().map_err(|source| CouplingError::Solver {
-            step: n,
+        self.forces = f.forces;
+        Ok(())
+    }
+
+    /// Reports a failure of our solver during `during` (e.g. "advance"): tells the peer and
+    /// returns the error, naming the step the model was working on.
+    pub fn fail(&mut self, during: &'static str, source: SideError) -> CouplingError {
+        let e = CouplingError::Solver {
+            step: self.working,
             side: Role::FdmServer,
-            during: "advance",
+            during,
             source,
-        })?;
-        let t_d = Instant::now();
-        timings.solver += (t_b - t_a) + (t_d - t_c);
-        timings.wire += t_c - t_b;
-        timings.steps += 1;
-        n += 1;
+        };
+        abort(&mut self.t, e)
     }
-    t.send(&Message::Finish { step: n })
-        .map_err(transport(n, "sending Finish"))?;
-    match t
-        .recv()
-        .map_err(transport(n, "waiting for the client's Finish"))?
-    {
-        Message::Finish { step } if step == n => {}
-        Message::Finish { step } => {
-            return Err(CouplingError::StepMismatch {
-                step: n,
-                got: step,
-                what: "Finish",
-            })
-        }
-        Message::Abort { step, reason } => return Err(CouplingError::PeerAborted { step, reason }),
-        other => {
-            return Err(CouplingError::Unexpected {
-                step: n,
-                expected: "Finish",
-                got: kind_name(&other),
-            })
+
+    /// Ends the run: Finish to the DEM side, and its Finish back.
+    pub fn finalize(mut self) -> Result<RunSummary, CouplingError> {
+        self.clock.enter();
+        let n = self.next;
+        let r = (|| {
+            self.t
+                .send(&Message::Finish { step: n })
+                .map_err(transport(n, "sending Finish"))?;
+            match self
+                .t
+                .recv()
+                .map_err(transport(n, "waiting for the client's Finish"))?
+            {
+                Message::Finish { step } if step == n => Ok(()),
+                Message::Finish { step } => Err(CouplingError::StepMismatch {
+                    step: n,
+                    got: step,
+                    what: "Finish",
+                }),
+                Message::Abort { step, reason } => Err(CouplingError::PeerAborted { step, reason }),
+                other => Err(CouplingError::Unexpected {
+                    step: n,
+                    expected: "Finish",
+                    got: kind_name(&other),
+                }),
+            }
+        })();
+        self.clock.leave();
+        match r {
+            Ok(()) => Ok(RunSummary {
+                peer: self.peer,
+                end_step: n,
+                checkpoints: self.checkpoints,
+                timings: self.clock.timings,
+            }),
+            Err(e) => Err(abort(&mut self.t, e)),
         }
     }
-    Ok(RunSummary {
-        peer,
-        end_step: n,
-        checkpoints,
-        timings,
-    })
+}
+
+/// Drives an [`FdmSide`] through a participant: the strict loop of the module docs.
+fn drive_fdm<S: FdmSide + ?Sized, T: Transport>(
+    side: &mut S,
+    mut p: FdmParticipant<T>,
+) -> Result<RunSummary, CouplingError> {
+    loop {
+        if p.checkpoint_due().is_some() {
+            p.checkpoint(|tag| side.checkpoint(tag))?;
+        }
+        if !p.is_coupling_ongoing() {
+            break;
+        }
+        let (coords, velocities) = side.state();
+        let time = side.time();
+        let forces = p.exchange(time, coords, velocities)?;
+        side.apply_forces(forces);
+        if let Err(e) = side.advance() {
+            return Err(p.fail("advance", e));
+        }
+    }
+    p.finalize()
 }
 
 /// The whole FDM server run over a connected transport.
 pub fn run_fdm<S: FdmSide + ?Sized, T: Transport>(
     side: &mut S,
-    t: &mut T,
+    t: T,
     cfg: &SideConfig,
     sched: &Schedule,
 ) -> Result<RunSummary, CouplingError> {
-    let peer = fdm_handshake(side, t, cfg)?;
-    fdm_loop(side, t, peer, sched)
+    let p = FdmParticipant::initialize(t, cfg, side.interface(), side.step(), sched)?;
+    drive_fdm(side, p)
 }
 
-/// The FDM server over TCP: accepts connections until one presents the run's token (a
-/// stranger, or a peer whose first frame is not a valid hello, is refused with an Abort and
-/// the server keeps listening, up to the connect timeout); then runs the coupling with it.
-/// Once the token is accepted every later refusal (dt, role, ...) ends the run.
-pub fn serve_fdm_tcp<S: FdmSide + ?Sized>(
+/// Waits on `server` for the DEM client: accepts connections until one presents the run's
+/// token (a stranger, a first frame that is not a valid hello, silence or a hang-up before the
+/// hello: refused with an Abort when possible, and the server keeps listening, up to the
+/// connect timeout). Once the token is accepted every later refusal (dt, role, ...) is final.
+pub fn accept_fdm(
     server: &TcpServer,
-    side: &mut S,
     cfg: &SideConfig,
+    interface: InterfaceDescription,
+    step: u64,
     sched: &Schedule,
-) -> Result<RunSummary, CouplingError> {
-    let step = side.step();
+) -> Result<FdmParticipant<TcpTransport>, CouplingError> {
     let deadline = Instant::now() + server.options().connect_timeout;
     let mut last_refusal = String::from("no connection");
     loop {
@@ -445,8 +622,8 @@ pub fn serve_fdm_tcp<S: FdmSide + ?Sized>(
             }
             Err(e) => return Err(transport(step, "accepting a DEM client")(e)),
         };
-        match fdm_handshake(side, &mut t, cfg) {
-            Ok(peer) => return fdm_loop(side, &mut t, peer, sched),
+        match fdm_handshake(&mut t, cfg, step) {
+            Ok(peer) => return FdmParticipant::after_handshake(t, peer, interface, step, sched),
             Err(
                 e @ CouplingError::Handshake {
                     source: HandshakeError::TokenMismatch,
@@ -460,8 +637,7 @@ pub fn serve_fdm_tcp<S: FdmSide + ?Sized>(
                     ..
                 },
             ) => {
-                // not (yet) our client: a wrong token, a first frame that is not a valid
-                // hello, silence or a hang-up before the hello; drop it and keep listening
+                // not (yet) our client; drop it and keep listening
                 last_refusal = e.to_string();
             }
             Err(e) => return Err(e),
@@ -469,7 +645,18 @@ pub fn serve_fdm_tcp<S: FdmSide + ?Sized>(
     }
 }
 
-/// Binds `addr` and serves one coupled run (a convenience for the `fdm-server serve` mode).
+/// The FDM server over TCP on a bound `server` ([`accept_fdm`], then the strict loop).
+pub fn serve_fdm_tcp<S: FdmSide + ?Sized>(
+    server: &TcpServer,
+    side: &mut S,
+    cfg: &SideConfig,
+    sched: &Schedule,
+) -> Result<RunSummary, CouplingError> {
+    let p = accept_fdm(server, cfg, side.interface(), side.step(), sched)?;
+    drive_fdm(side, p)
+}
+
+/// Binds `addr` and serves one coupled run (the `fdm-server serve` mode in one call).
 pub fn listen_and_serve_fdm<S: FdmSide + ?Sized>(
     addr: SocketAddr,
     opts: TcpOptions,
@@ -481,56 +668,134 @@ pub fn listen_and_serve_fdm<S: FdmSide + ?Sized>(
     serve_fdm_tcp(&server, side, cfg, sched)
 }
 
-/// The whole DEM client run over a connected transport: runs until the server's Finish.
-pub fn run_dem<S: DemSide + ?Sized, T: Transport>(
-    side: &mut S,
-    t: &mut T,
-    cfg: &SideConfig,
-) -> Result<RunSummary, CouplingError> {
-    let r = run_dem_inner(side, t, cfg);
-    r.map_err(|e| abort(t, e))
+/// What the DEM participant received.
+#[derive(Debug)]
+pub enum DemEvent<'a> {
+    /// Step n: place the walls at `coords` with `velocities`, compute the contacts, advance,
+    /// then call [`DemParticipant::send_contacts`].
+    Step(&'a StepState),
+    /// Save the full state under the tag, then call [`DemParticipant::ack_checkpoint`].
+    Checkpoint(&'a Checkpoint),
+    /// The run is over (our Finish has been sent); take [`DemParticipant::into_summary`].
+    Finish,
 }
 
-fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
-    side: &mut S,
-    t: &mut T,
-    cfg: &SideConfig,
-) -> Result<RunSummary, CouplingError> {
-    let start = side.step();
-    t.send(&Message::Hello(cfg.hello(Role::DemClient, start)))
-        .map_err(transport(start, "sending Hello"))?;
-    let peer = receive_hello(t, cfg, Role::FdmServer, start)?;
-    let desc = match t
-        .recv()
-        .map_err(transport(start, "waiting for InterfaceDescription"))?
-    {
-        Message::InterfaceDescription(d) => d,
-        Message::Abort { step, reason } => return Err(CouplingError::PeerAborted { step, reason }),
-        other => {
-            return Err(CouplingError::Unexpected {
-                step: start,
-                expected: "InterfaceDescription",
-                got: kind_name(&other),
-            })
+/// The DEM client's participant, step by step (preCICE's shape: the solver keeps its loop).
+///
+/// ```text
+/// let mut p = DemParticipant::initialize(transport, &cfg, model.step())?;
+/// model.make_walls(p.interface());
+/// loop {
+///     match p.next_event()? {
+///         DemEvent::Step(s) => { model.place_walls(&s.coords, &s.velocities);
+///                                model.advance().map_err(|e| p.fail("advance", e))?;
+///                                p.send_contacts(&model.wall_contacts())?; }
+///         DemEvent::Checkpoint(c) => { model.save(&c.tag)...; p.ack_checkpoint()?; }
+///         DemEvent::Finish => break,
+///     }
+/// }
+/// let summary = p.into_summary();
+/// ```
+pub struct DemParticipant<T: Transport> {
+    t: T,
+    peer: Hello,
+    desc: InterfaceDescription,
+    slice_thickness: f64,
+    /// The step expected next.
+    next: u64,
+    state: Option<StepState>,
+    checkpoint: Option<Checkpoint>,
+    checkpoints: Vec<Checkpoint>,
+    forces: Vec<[f64; 2]>,
+    finished: bool,
+    clock: Clock,
+}
+
+impl<T: Transport> DemParticipant<T> {
+    /// Hello both ways, then the interface description. `step` is the step the model is at.
+    pub fn initialize(mut t: T, cfg: &SideConfig, step: u64) -> Result<Self, CouplingError> {
+        let r = (|| {
+            t.send(&Message::Hello(cfg.hello(Role::DemClient, step)))
+                .map_err(transport(step, "sending Hello"))?;
+            let peer = receive_hello(&mut t, cfg, Role::FdmServer, step)?;
+            match t
+                .recv()
+                .map_err(transport(step, "waiting for InterfaceDescription"))?
+            {
+                Message::InterfaceDescription(d) => Ok((peer, d)),
+                Message::Abort { step, reason } => Err(CouplingError::PeerAborted { step, reason }),
+                other => Err(CouplingError::Unexpected {
+                    step,
+                    expected: "InterfaceDescription",
+                    got: kind_name(&other),
+                }),
+            }
+        })();
+        match r {
+            Ok((peer, desc)) => {
+                let n = desc.ids.len();
+                Ok(DemParticipant {
+                    t,
+                    peer,
+                    desc,
+                    slice_thickness: cfg.slice_thickness,
+                    next: step,
+                    state: None,
+                    checkpoint: None,
+                    checkpoints: Vec::new(),
+                    forces: vec![[0.0; 2]; n],
+                    finished: false,
+                    clock: Clock::new(),
+                })
+            }
+            Err(e) => Err(abort(&mut t, e)),
         }
-    };
-    side.set_up_interface(&desc)
-        .map_err(|source| CouplingError::Solver {
-            step: start,
-            side: Role::DemClient,
-            during: "setting up the interface walls",
-            source,
-        })?;
-    let n_points = desc.ids.len();
-    let mut forces = vec![[0.0; 2]; n_points];
-    let mut checkpoints = Vec::new();
-    let mut timings = Timings::default();
-    let mut n = start;
-    loop {
-        let t_0 = Instant::now();
-        match t.recv().map_err(transport(n, "waiting for StepState"))? {
+    }
+
+    pub fn peer(&self) -> &Hello {
+        &self.peer
+    }
+
+    /// The coupling points and wall segments.
+    pub fn interface(&self) -> &InterfaceDescription {
+        &self.desc
+    }
+
+    /// The step expected next.
+    pub fn step(&self) -> u64 {
+        self.next
+    }
+
+    /// Waits for the server's next message.
+    pub fn next_event(&mut self) -> Result<DemEvent<'_>, CouplingError> {
+        self.clock.enter();
+        let r = self.next_inner();
+        self.clock.leave();
+        match r {
+            Ok(()) if self.finished => Ok(DemEvent::Finish),
+            Ok(()) if self.state.is_some() => {
+                Ok(DemEvent::Step(self.state.as_ref().expect("state")))
+            }
+            Ok(()) => Ok(DemEvent::Checkpoint(
+                self.checkpoint.as_ref().expect("checkpoint"),
+            )),
+            Err(e) => Err(abort(&mut self.t, e)),
+        }
+    }
+
+    fn next_inner(&mut self) -> Result<(), CouplingError> {
+        let n = self.next;
+        if self.finished || self.state.is_some() || self.checkpoint.is_some() {
+            return Err(CouplingError::Config(format!(
+                "step {n}: next_event called before answering the previous event"
+            )));
+        }
+        match self
+            .t
+            .recv()
+            .map_err(transport(n, "waiting for StepState"))?
+        {
             Message::StepState(s) => {
-                let t_1 = Instant::now();
                 if s.step != n {
                     return Err(CouplingError::StepMismatch {
                         step: n,
@@ -538,44 +803,15 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
                         what: "StepState",
                     });
                 }
-                if s.coords.len() != n_points {
+                if s.coords.len() != self.desc.ids.len() {
                     return Err(CouplingError::PointCount {
                         step: n,
                         what: "StepState",
                         got: s.coords.len(),
-                        expected: n_points,
+                        expected: self.desc.ids.len(),
                     });
                 }
-                side.set_interface(&s.coords, &s.velocities);
-                side.advance().map_err(|source| CouplingError::Solver {
-                    step: n,
-                    side: Role::DemClient,
-                    during: "advance",
-                    source,
-                })?;
-                let contacts = side.interface_contacts();
-                segment_forces_to_points(
-                    &contacts,
-                    &s.coords,
-                    &desc.segments,
-                    cfg.slice_thickness,
-                    &mut forces,
-                )
-                .map_err(|e| CouplingError::Mapping {
-                    step: n,
-                    reason: e.to_string(),
-                })?;
-                check_finite(n, "the DEM interface forces", &forces)?;
-                let t_2 = Instant::now();
-                t.send(&Message::StepForces(StepForces {
-                    step: n,
-                    forces: forces.clone(),
-                }))
-                .map_err(transport(n, "sending StepForces"))?;
-                timings.solver += t_2 - t_1;
-                timings.wire += (t_1 - t_0) + t_2.elapsed();
-                timings.steps += 1;
-                n += 1;
+                self.state = Some(s);
             }
             Message::CheckpointRequest(c) => {
                 if c.step != n {
@@ -585,16 +821,7 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
                         what: "CheckpointRequest",
                     });
                 }
-                side.checkpoint(&c.tag)
-                    .map_err(|source| CouplingError::Solver {
-                        step: n,
-                        side: Role::DemClient,
-                        during: "checkpoint",
-                        source,
-                    })?;
-                t.send(&Message::CheckpointAck(c.clone()))
-                    .map_err(transport(n, "sending CheckpointAck"))?;
-                checkpoints.push(c);
+                self.checkpoint = Some(c);
             }
             Message::Finish { step } => {
                 if step != n {
@@ -604,14 +831,10 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
                         what: "Finish",
                     });
                 }
-                t.send(&Message::Finish { step: n })
+                self.t
+                    .send(&Message::Finish { step: n })
                     .map_err(transport(n, "sending Finish"))?;
-                return Ok(RunSummary {
-                    peer,
-                    end_step: n,
-                    checkpoints,
-                    timings,
-                });
+                self.finished = true;
             }
             Message::Abort { step, reason } => {
                 return Err(CouplingError::PeerAborted { step, reason })
@@ -624,19 +847,143 @@ fn run_dem_inner<S: DemSide + ?Sized, T: Transport>(
                 })
             }
         }
+        Ok(())
+    }
+
+    /// Answers the current step: maps the wall contacts to nodal forces per metre (lever
+    /// rule at the walls' positions x_n, divided by the slice thickness) and sends them.
+    pub fn send_contacts(&mut self, contacts: &[SegmentContact]) -> Result<(), CouplingError> {
+        self.clock.enter();
+        let r = self.send_inner(contacts);
+        self.clock.leave();
+        match r {
+            Ok(()) => {
+                self.clock.timings.steps += 1;
+                Ok(())
+            }
+            Err(e) => Err(abort(&mut self.t, e)),
+        }
+    }
+
+    fn send_inner(&mut self, contacts: &[SegmentContact]) -> Result<(), CouplingError> {
+        let n = self.next;
+        let Some(s) = self.state.take() else {
+            return Err(CouplingError::Config(format!(
+                "step {n}: send_contacts without a StepState to answer"
+            )));
+        };
+        segment_forces_to_points(
+            contacts,
+            &s.coords,
+            &self.desc.segments,
+            self.slice_thickness,
+            &mut self.forces,
+        )
+        .map_err(|e| CouplingError::Mapping {
+            step: n,
+            reason: e.to_string(),
+        })?;
+        check_finite(n, "the DEM interface forces", &self.forces)?;
+        // reuse the received message's buffer for the answer (no allocation per step)
+        let mut forces = s.coords;
+        forces.copy_from_slice(&self.forces);
+        self.t
+            .send(&Message::StepForces(StepForces { step: n, forces }))
+            .map_err(transport(n, "sending StepForces"))?;
+        self.next += 1;
+        Ok(())
+    }
+
+    /// Acknowledges the current checkpoint request, after the state is saved.
+    pub fn ack_checkpoint(&mut self) -> Result<(), CouplingError> {
+        self.clock.enter();
+        let n = self.next;
+        let r = match self.checkpoint.take() {
+            None => Err(CouplingError::Config(format!(
+                "step {n}: ack_checkpoint without a CheckpointRequest"
+            ))),
+            Some(c) => self
+                .t
+                .send(&Message::CheckpointAck(c.clone()))
+                .map_err(transport(n, "sending CheckpointAck"))
+                .map(|()| self.checkpoints.push(c)),
+        };
+        self.clock.leave();
+        r.map_err(|e| abort(&mut self.t, e))
+    }
+
+    /// Reports a failure of our solver (tells the peer, names the step).
+    pub fn fail(&mut self, during: &'static str, source: SideError) -> CouplingError {
+        let e = CouplingError::Solver {
+            step: self.next,
+            side: Role::DemClient,
+            during,
+            source,
+        };
+        abort(&mut self.t, e)
+    }
+
+    /// The run's summary, after [`DemEvent::Finish`].
+    pub fn into_summary(self) -> RunSummary {
+        RunSummary {
+            peer: self.peer,
+            end_step: self.next,
+            checkpoints: self.checkpoints,
+            timings: self.clock.timings,
+        }
     }
 }
 
-/// The DEM client over TCP (a convenience for the `dem-server connect` mode).
+/// Drives a [`DemSide`] through a participant.
+fn drive_dem<S: DemSide + ?Sized, T: Transport>(
+    side: &mut S,
+    mut p: DemParticipant<T>,
+) -> Result<RunSummary, CouplingError> {
+    if let Err(e) = side.set_up_interface(p.interface()) {
+        return Err(p.fail("setting up the interface walls", e));
+    }
+    loop {
+        match p.next_event()? {
+            DemEvent::Step(s) => {
+                side.set_interface(&s.coords, &s.velocities);
+                if let Err(e) = side.advance() {
+                    return Err(p.fail("advance", e));
+                }
+                let contacts = side.interface_contacts();
+                p.send_contacts(&contacts)?;
+            }
+            DemEvent::Checkpoint(c) => {
+                let tag = c.tag.clone();
+                if let Err(e) = side.checkpoint(&tag) {
+                    return Err(p.fail("checkpoint", e));
+                }
+                p.ack_checkpoint()?;
+            }
+            DemEvent::Finish => return Ok(p.into_summary()),
+        }
+    }
+}
+
+/// The whole DEM client run over a connected transport: runs until the server's Finish.
+pub fn run_dem<S: DemSide + ?Sized, T: Transport>(
+    side: &mut S,
+    t: T,
+    cfg: &SideConfig,
+) -> Result<RunSummary, CouplingError> {
+    let p = DemParticipant::initialize(t, cfg, side.step())?;
+    drive_dem(side, p)
+}
+
+/// The DEM client over TCP (the `dem-server connect` mode in one call).
 pub fn connect_and_run_dem<S: DemSide + ?Sized>(
     addr: SocketAddr,
     opts: &TcpOptions,
     side: &mut S,
     cfg: &SideConfig,
 ) -> Result<RunSummary, CouplingError> {
-    let mut t = TcpTransport::connect(addr, opts)
+    let t = TcpTransport::connect(addr, opts)
         .map_err(transport(side.step(), "connecting to the FDM server"))?;
-    run_dem(side, &mut t, cfg)
+    run_dem(side, t, cfg)
 }
 
 /// Both sides in one process over the in-memory channel (the FDM side on a scoped thread).
@@ -656,7 +1003,7 @@ pub fn run_in_process<F: FdmSide + Send + ?Sized, D: DemSide + ?Sized>(
     std::thread::scope(|s| {
         let h = s.spawn(move || run_fdm(fdm, &mut tf, fdm_cfg, sched));
         let d = run_dem(dem, &mut td, dem_cfg);
-        drop(td);
+        drop(td); // the FDM side sees "closed" if the DEM side stopped early
         let f = h
             .join()
             .unwrap_or_else(|_| Err(CouplingError::Config("the FDM side panicked".into())));

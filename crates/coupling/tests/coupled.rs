@@ -161,3 +161,92 @@ fn restart_with_mismatched_steps_is_refused() {
         "{de}"
     );
 }
+
+/// The step-by-step participants (the solver keeps its own loop, preCICE's shape) give the
+/// same bits as the trait-driven run, checkpoints included.
+#[test]
+fn stepwise_participants_equal_the_trait_driven_run() {
+    let dt = 2e-5;
+    let s = Schedule {
+        end_step: 1_500,
+        checkpoint_at: vec![0, 700, 1_500],
+    };
+    let (mut bed_ref, mut block_ref) = damped(dt);
+    let (f_ref, _) = run_mem(&mut bed_ref, &mut block_ref, dt, &s);
+    assert_eq!(f_ref.checkpoints.len(), 3);
+
+    let (mut bed, mut block) = damped(dt);
+    let (cf, cd) = cfgs(dt);
+    let (tf, td) = mem_pair(T_OUT);
+    let summary = std::thread::scope(|sc| {
+        let bed = &mut bed;
+        let h = sc.spawn(move || -> Result<RunSummary, CouplingError> {
+            let mut p = FdmParticipant::initialize(tf, &cf, FdmSide::interface(bed), 0, &s)?;
+            loop {
+                if p.checkpoint_due().is_some() {
+                    p.checkpoint(|tag| FdmSide::checkpoint(bed, tag))?;
+                }
+                if !p.is_coupling_ongoing() {
+                    break;
+                }
+                let (x, v) = FdmSide::state(bed);
+                let f = p.exchange(FdmSide::time(bed), x, v)?;
+                bed.apply_forces(f);
+                if let Err(e) = bed.advance() {
+                    return Err(p.fail("advance", e));
+                }
+            }
+            p.finalize()
+        });
+        let mut p = DemParticipant::initialize(td, &cd, 0).unwrap();
+        block.set_up_interface(p.interface()).unwrap();
+        loop {
+            match p.next_event().unwrap() {
+                DemEvent::Step(st) => {
+                    block.set_interface(&st.coords, &st.velocities);
+                    block.advance().unwrap();
+                    let c = block.interface_contacts();
+                    p.send_contacts(&c).unwrap();
+                }
+                DemEvent::Checkpoint(c) => {
+                    let tag = c.tag.clone();
+                    DemSide::checkpoint(&mut block, &tag).unwrap();
+                    p.ack_checkpoint().unwrap();
+                }
+                DemEvent::Finish => break,
+            }
+        }
+        let d = p.into_summary();
+        (h.join().unwrap().unwrap(), d)
+    });
+    assert_eq!(summary.0.end_step, 1_500);
+    assert_eq!(summary.1.checkpoints, f_ref.checkpoints);
+    assert_eq!(summary.0.timings.steps, 1_500);
+    assert_eq!(bits(&bed.state.x), bits(&bed_ref.state.x));
+    assert_eq!(bits(&bed.state.f), bits(&bed_ref.state.f));
+    assert_eq!(block.store.len(), 3);
+}
+
+/// Misuse of the step-by-step API is an error naming the step, and the peer is told.
+#[test]
+fn stepwise_misuse_is_an_error() {
+    let dt = 2e-5;
+    let (bed, _) = damped(dt);
+    let (cf, cd) = cfgs(dt);
+    let (tf, td) = mem_pair(T_OUT);
+    std::thread::scope(|sc| {
+        let h = sc.spawn(|| {
+            let mut p =
+                FdmParticipant::initialize(tf, &cf, FdmSide::interface(&bed), 0, &sched(10))
+                    .unwrap();
+            let (x, v) = FdmSide::state(&bed);
+            p.exchange(0.0, x[..3].to_vec(), v[..3].to_vec())
+                .unwrap_err()
+        });
+        let mut p = DemParticipant::initialize(td, &cd, 0).unwrap();
+        let e = p.send_contacts(&[]).unwrap_err();
+        assert!(e.to_string().contains("without a StepState"), "{e}");
+        let fe = h.join().unwrap();
+        assert!(fe.to_string().contains("3 coordinates"), "{fe}");
+    });
+}

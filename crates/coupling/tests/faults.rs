@@ -273,50 +273,23 @@ fn server_killed_mid_run_names_the_step() {
     let h = std::thread::spawn(move || {
         let (cf, _) = cfgs(DT);
         let (mut bed, _) = damped(DT);
-        let mut t = server
-            .accept_until(Instant::now() + Duration::from_secs(3))
-            .unwrap();
-        let peer = fdm_handshake(&bed, &mut t, &cf).unwrap();
-        // the FDM side "dies" after 5 steps: its transport fails at Finish and the
-        // socket is dropped without a word, as when the process is killed
-        let mut count = 0;
-        struct Dying<'a> {
-            t: &'a mut TcpTransport,
-            count: &'a mut u32,
+        let mut p = accept_fdm(&server, &cf, FdmSide::interface(&bed), 0, &sched(100)).unwrap();
+        // the FDM side "dies" after 5 steps: the participant is dropped without a word, as
+        // the kernel closes the socket of a killed process
+        for _ in 0..5 {
+            let (x, v) = FdmSide::state(&bed);
+            let f = p.exchange(FdmSide::time(&bed), x, v).unwrap().to_vec();
+            bed.apply_forces(&f);
+            bed.advance().unwrap();
         }
-        impl Transport for Dying<'_> {
-            fn send(&mut self, m: &Message) -> Result<(), TransportError> {
-                if matches!(m, Message::Finish { .. }) {
-                    return Err(TransportError::Closed);
-                }
-                *self.count += 1;
-                self.t.send(m)
-            }
-            fn recv(&mut self) -> Result<Message, TransportError> {
-                self.t.recv()
-            }
-            fn set_max_payload(&mut self, max: u32) {
-                self.t.set_max_payload(max)
-            }
-        }
-        let r = fdm_loop(
-            &mut bed,
-            &mut Dying {
-                t: &mut t,
-                count: &mut count,
-            },
-            peer,
-            &sched(5),
-        );
-        drop(t);
-        r
+        drop(p);
     });
     let (_, cd) = cfgs(DT);
     let (_, mut block) = damped(DT);
     let e = connect_and_run_dem(addr, &opts(3_000), &mut block, &cd).unwrap_err();
     assert_eq!(e.step(), Some(5), "{e}");
     assert!(e.to_string().contains("closed"), "{e}");
-    assert!(h.join().unwrap().is_err());
+    h.join().unwrap();
 }
 
 /// A NaN force on the wire (hand-made bytes: our encoder refuses to make them) is refused:
