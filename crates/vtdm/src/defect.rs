@@ -88,7 +88,11 @@ impl Defect {
                 check_range(&k("depth"), depth, 0.0, 0.05)?;
                 check_range(&k("length"), length, 0.0, 20.0)?;
                 if depth > 0.0 && length == 0.0 {
-                    return Err(VtdmError::invalid(&k("length"), 0, "must be > 0 when depth > 0"));
+                    return Err(VtdmError::invalid(
+                        &k("length"),
+                        0,
+                        "must be > 0 when depth > 0",
+                    ));
                 }
             }
             Defect::WheelFlat {
@@ -97,7 +101,11 @@ impl Defect {
                 first_contact,
             } => {
                 if !(1..=4).contains(&wheel) {
-                    return Err(VtdmError::invalid(&k("wheel"), wheel, "must be 1, 2, 3 or 4"));
+                    return Err(VtdmError::invalid(
+                        &k("wheel"),
+                        wheel,
+                        "must be 1, 2, 3 or 4",
+                    ));
                 }
                 check_range(&k("length"), length, 0.0, 0.5 * r)?;
                 check_range(&k("first_contact"), first_contact, 0.0, l)?;

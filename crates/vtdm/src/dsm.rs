@@ -48,7 +48,10 @@ pub fn beam_on_springs(ei: f64, k: f64, s: f64, p: f64, bays: usize) -> DsmResul
     let c = bays;
     let mut rhs = DVector::<f64>::zeros(nd);
     rhs[2 * c] = p; // w downward positive
-    let u = kg.lu().solve(&rhs).expect("beam on springs is positive definite");
+    let u = kg
+        .lu()
+        .solve(&rhs)
+        .expect("beam on springs is positive definite");
     let w = |i: usize| u[2 * i];
     // curvature at the left end (x = 0) of the element to the right of the centre node,
     // Hermite shape functions: w'' = -6/L^2 w1 - 4/L th1 + 6/L^2 w2 - 2/L th2

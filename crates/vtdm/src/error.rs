@@ -17,7 +17,11 @@ pub enum VtdmError {
     File { path: String, reason: String },
     /// The state became non-finite during integration.
     #[error("non-finite state at step {step} (t = {time} s): {what}")]
-    NonFinite { step: usize, time: f64, what: String },
+    NonFinite {
+        step: usize,
+        time: f64,
+        what: String,
+    },
     /// A linear solve failed (singular system).
     #[error("singular system in {what}")]
     Singular { what: String },

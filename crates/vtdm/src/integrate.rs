@@ -71,7 +71,9 @@ pub fn run(
         return Err(VtdmError::invalid(
             "run.dt",
             dt,
-            &format!("must be <= {limit:.3e} s (explicit stability limit for this model's highest mode)"),
+            &format!(
+                "must be <= {limit:.3e} s (explicit stability limit for this model's highest mode)"
+            ),
         ));
     }
     if !(dt > 0.0 && dt.is_finite()) {
@@ -212,14 +214,14 @@ fn run_newmark(
         for i in 0..nd {
             xn[i] = x[i] + dt * v[i] + c3 * a[i];
         }
-        let mut p_old = [f64::NAN; 4];
+        let mut p_old = [0.0; 4];
         let mut converged = false;
-        for _it in 0..50 {
+        for it in 0..50 {
             model.contact_forces(t, &xn, &mut sc);
             let dp = (0..4)
                 .map(|j| (sc.contact[j] - p_old[j]).abs())
                 .fold(0.0, f64::max);
-            if dp <= 1e-9 * w {
+            if it > 0 && dp <= 1e-9 * w {
                 converged = true;
                 break;
             }
@@ -289,6 +291,9 @@ mod tests {
                 v += (1.0 + phi) * a * h - phi * ap * h;
                 ap = a;
                 a = -w * w * x;
+                if x.abs() > 1e6 {
+                    return x.abs();
+                }
             }
             x.abs()
         };

@@ -86,7 +86,8 @@ impl Spectrum {
                 let f = omega / (2.0 * PI);
                 let (a, b, c, d, e, ff, g) =
                     (1.1029, -1.4709, 0.5941, 0.8480, 3.8061, -0.2500, 0.0112);
-                let s_f = a * (f * f + b * f + c) / (f.powi(4) + d * f.powi(3) + e * f * f + ff * f + g);
+                let s_f =
+                    a * (f * f + b * f + c) / (f.powi(4) + d * f.powi(3) + e * f * f + ff * f + g);
                 // mm^2/(1/m) -> m^2/(1/m) -> m^2/(rad/m): S_Omega = S_f / (2 pi)
                 s_f * 1e-6 / (2.0 * PI)
             }
@@ -387,7 +388,11 @@ pub fn read_profile_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
             reason: "needs at least two data lines".into(),
         });
     }
-    check_positive("irregularity.profile (file span)", xs[xs.len() - 1] - xs[0], 1e6)?;
+    check_positive(
+        "irregularity.profile (file span)",
+        xs[xs.len() - 1] - xs[0],
+        1e6,
+    )?;
     Ok((xs, es))
 }
 

@@ -8,6 +8,9 @@
 //!
 //! Equations and sources: `docs/parts/vtdm-physics.md`.
 
+// Index loops mirror the equations (sleeper i, mode k, wheel j) and keep several arrays in step.
+#![allow(clippy::needless_range_loop)]
+
 pub mod contact;
 pub mod defect;
 pub mod dsm;

@@ -198,11 +198,41 @@ impl Model {
             set(&mut s.mass[i], o.mass, "mass", 1e-3, 1e5)?;
             set(&mut s.pad_k[i], o.pad_stiffness, "pad_stiffness", 1.0, 1e12)?;
             set(&mut s.pad_c[i], o.pad_damping, "pad_damping", 0.0, 1e9)?;
-            set(&mut s.ballast_mass[i], o.ballast_mass, "ballast_mass", 1e-3, 1e6)?;
-            set(&mut s.ballast_k[i], o.ballast_stiffness, "ballast_stiffness", 1.0, 1e12)?;
-            set(&mut s.ballast_c[i], o.ballast_damping, "ballast_damping", 0.0, 1e9)?;
-            set(&mut s.subgrade_k[i], o.subgrade_stiffness, "subgrade_stiffness", 1.0, 1e12)?;
-            set(&mut s.subgrade_c[i], o.subgrade_damping, "subgrade_damping", 0.0, 1e9)?;
+            set(
+                &mut s.ballast_mass[i],
+                o.ballast_mass,
+                "ballast_mass",
+                1e-3,
+                1e6,
+            )?;
+            set(
+                &mut s.ballast_k[i],
+                o.ballast_stiffness,
+                "ballast_stiffness",
+                1.0,
+                1e12,
+            )?;
+            set(
+                &mut s.ballast_c[i],
+                o.ballast_damping,
+                "ballast_damping",
+                0.0,
+                1e9,
+            )?;
+            set(
+                &mut s.subgrade_k[i],
+                o.subgrade_stiffness,
+                "subgrade_stiffness",
+                1.0,
+                1e12,
+            )?;
+            set(
+                &mut s.subgrade_c[i],
+                o.subgrade_damping,
+                "subgrade_damping",
+                0.0,
+                1e9,
+            )?;
         }
         for (n, d) in defects.iter().enumerate() {
             d.validate(&format!("defects[{n}]"), length, vehicle.wheel_radius)?;
@@ -522,7 +552,11 @@ impl Model {
             if f == 0.0 {
                 continue;
             }
-            let exact = if x <= xi { x * (l - xi) / l } else { xi * (l - x) / l };
+            let exact = if x <= xi {
+                x * (l - xi) / l
+            } else {
+                xi * (l - x) / l
+            };
             let mut trunc = 0.0;
             for k in 0..self.n_modes {
                 let b = self.wavenumber[k];

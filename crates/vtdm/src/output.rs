@@ -71,7 +71,11 @@ impl Probes {
             let mut si = vec![0.0; n];
             for &xi in &model.sleepers.x {
                 model.mode_sines(xi, &mut si);
-                let exact = if x <= xi { x * (l - xi) / l } else { xi * (l - x) / l };
+                let exact = if x <= xi {
+                    x * (l - xi) / l
+                } else {
+                    xi * (l - x) / l
+                };
                 pad_corr.push(exact - crate::model::dot(&kernel, &si));
             }
             probes.push(Probe {
@@ -123,7 +127,11 @@ impl Probes {
                 let f = sc.contact[j];
                 if f != 0.0 {
                     let xj = sc.wheel_x[j];
-                    let exact = if p.x <= xj { p.x * (l - xj) / l } else { xj * (l - p.x) / l };
+                    let exact = if p.x <= xj {
+                        p.x * (l - xj) / l
+                    } else {
+                        xj * (l - p.x) / l
+                    };
                     let ws = &sc.wheel_sin[j * n..(j + 1) * n];
                     m += f * (exact - crate::model::dot(&p.kernel, ws));
                 }

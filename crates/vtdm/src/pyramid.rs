@@ -23,7 +23,12 @@ pub struct PyramidValues {
 
 /// 1 / integral_{z0}^{z1} dz / ((a + 2zt)(b + 2zt)), times E: a frustum's axial stiffness.
 fn frustum_stiffness(e: f64, a: f64, b: f64, t: f64, z0: f64, z1: f64) -> f64 {
-    let (a0, b0, a1, b1) = (a + 2.0 * z0 * t, b + 2.0 * z0 * t, a + 2.0 * z1 * t, b + 2.0 * z1 * t);
+    let (a0, b0, a1, b1) = (
+        a + 2.0 * z0 * t,
+        b + 2.0 * z0 * t,
+        a + 2.0 * z1 * t,
+        b + 2.0 * z1 * t,
+    );
     if ((a - b) / a).abs() < 1e-9 {
         // square section: integral dz/(a+2zt)^2 = (1/a0 - 1/a1) / (2t)
         return e * 2.0 * t / (1.0 / a0 - 1.0 / a1);

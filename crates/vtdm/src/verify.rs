@@ -19,6 +19,13 @@ pub fn paper_scenario() -> Scenario {
     toml::from_str(PAPER_SCENARIO).expect("the shipped paper scenario parses")
 }
 
+/// The paper scenario without its sensors (variants change the model length).
+fn paper_variant() -> Scenario {
+    let mut sc = paper_scenario();
+    sc.sensors.clear();
+    sc
+}
+
 /// Wheel-force statistics of a run over t >= `from`.
 #[derive(Debug, Clone, Copy)]
 pub struct ForceStats {
@@ -32,7 +39,12 @@ pub struct ForceStats {
 
 /// Runs and collects force statistics (every step) and the peak downward displacement of
 /// sleeper `track_sleeper`.
-pub fn run_stats(model: &Model, plan: &Plan, from: f64, track_sleeper: usize) -> Result<ForceStats> {
+pub fn run_stats(
+    model: &Model,
+    plan: &Plan,
+    from: f64,
+    track_sleeper: usize,
+) -> Result<ForceStats> {
     let (mut sum, mut cnt, mut max, mut min, mut sp) = (0.0, 0usize, f64::MIN, f64::MAX, f64::MIN);
     let n = model.n_modes;
     let t0 = Instant::now();
@@ -72,9 +84,12 @@ pub fn pad_only_static(model: &Model, x0: f64, p: f64) -> Result<(f64, f64, f64)
     let mut sines = vec![0.0; n];
     model.mode_sines(x0, &mut sines);
     let rhs = nalgebra::DVector::from_iterator(n, sines.iter().map(|s| p * model.zscale * s));
-    let q = kq.lu().solve(&rhs).ok_or_else(|| crate::VtdmError::Singular {
-        what: "pad-only static rail".into(),
-    })?;
+    let q = kq
+        .lu()
+        .solve(&rhs)
+        .ok_or_else(|| crate::VtdmError::Singular {
+            what: "pad-only static rail".into(),
+        })?;
     let q = q.as_slice();
     let ic = model.sleepers.nearest(x0);
     let zr = |x: f64| model.rail_displacement(x, q);
@@ -101,13 +116,17 @@ fn hanging_case(base: &Scenario) -> Result<(f64, f64, f64)> {
     });
     let (m1, plan1) = sc.build()?;
     let hanging = run_stats(&m1, &plan1, 0.0, i)?;
-    Ok((hanging.sleeper_peak / healthy.sleeper_peak, healthy.sleeper_peak, hanging.sleeper_peak))
+    Ok((
+        hanging.sleeper_peak / healthy.sleeper_peak,
+        healthy.sleeper_peak,
+        hanging.sleeper_peak,
+    ))
 }
 
 /// Runs every case.
 pub fn run_all() -> Result<Report> {
     let mut rep = Report::new("vtdm");
-    let paper = paper_scenario();
+    let paper = paper_variant();
     let w_ref = paper.vehicle.static_wheel_load();
 
     // static_wheel_load: smooth rail, 0.36 km/h
@@ -163,7 +182,8 @@ pub fn run_all() -> Result<Report> {
                 kq -= pm.sleepers.pad_k[i] * pm.phi[i * pm.n_modes + kk - 1].powi(2);
             }
             let f = (kq / mdiag[kk - 1]).sqrt() / (2.0 * PI);
-            let reference = (kk * kk) as f64 * PI / (2.0 * l * l) * (ei / pm.track.rail_mass).sqrt();
+            let reference =
+                (kk * kk) as f64 * PI / (2.0 * l * l) * (ei / pm.track.rail_mass).sqrt();
             rep.push(Case::relative(
                 &format!("rail_mode_frequency_k{kk}"),
                 f,
@@ -191,16 +211,36 @@ pub fn run_all() -> Result<Report> {
                 m.n_modes, m.length
             )
         };
-        rep.push(Case::relative("pad_only_centre_share", share, 0.48773, 0.02, "-", &src("share", d.centre_share)));
-        rep.push(Case::relative("pad_only_deflection", defl, 4.0644e-4, 0.02, "m", &src("deflection", d.deflection)));
-        rep.push(Case::relative("pad_only_moment", mom, 12566.0, 0.02, "N m", &src("moment", d.moment)));
+        rep.push(Case::relative(
+            "pad_only_centre_share",
+            share,
+            0.48773,
+            0.02,
+            "-",
+            &src("share", d.centre_share),
+        ));
+        rep.push(Case::relative(
+            "pad_only_deflection",
+            defl,
+            4.0644e-4,
+            0.02,
+            "m",
+            &src("deflection", d.deflection),
+        ));
+        rep.push(Case::relative(
+            "pad_only_moment",
+            mom,
+            12566.0,
+            0.02,
+            "N m",
+            &src("moment", d.moment),
+        ));
     }
-    // zhai_vs_newmark_peak_force: the paper's case, 0.2 s, dt = 1e-5 s with both integrators
+    // zhai_vs_newmark_peak_force: the paper's case, 0.3 s, dt = 1e-5 s with both integrators
     {
         let mut sc = paper.clone();
-        sc.run.duration = 0.2;
+        sc.run.duration = 0.3;
         sc.run.dt = 1e-5;
-        sc.irregularity.fade_in = 0.5;
         let from = 0.0;
         sc.run.integrator = Integrator::Zhai;
         let (m, plan) = sc.build()?;
@@ -216,7 +256,7 @@ pub fn run_all() -> Result<Report> {
             "-",
             &format!(
                 "implicit Newmark average acceleration (independent integrator, fixed-point contact): \
-                 peak {:.1} N (Zhai {:.1} N), 0.2 s of the paper case, dt = 1e-5 s",
+                 peak {:.1} N (Zhai {:.1} N), 0.3 s of the paper case, dt = 1e-5 s",
                 b.max, a.max
             ),
         ));
@@ -290,7 +330,7 @@ pub fn run_all() -> Result<Report> {
 
 /// Times a 1 s passage of the paper case (no per-step output), best of `repeat`.
 pub fn bench(repeat: usize) -> Result<String> {
-    let mut sc = paper_scenario();
+    let mut sc = paper_variant();
     sc.run.duration = 1.0;
     let t_build = Instant::now();
     let (m, plan) = sc.build()?;

@@ -11,7 +11,10 @@ use vtdm::output::Probes;
 use vtdm::scenario::Scenario;
 
 #[derive(Parser)]
-#[command(name = "vtdm", about = "Vehicle-track coupled dynamics (Zhai): wheel-rail forces and track response")]
+#[command(
+    name = "vtdm",
+    about = "Vehicle-track coupled dynamics (Zhai): wheel-rail forces and track response"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -83,7 +86,10 @@ fn cmd_run(path: &Path, out: &Path, duration: Option<f64>, no_plot: bool) -> Res
         .iter()
         .map(|(a, b)| (a.to_string(), b.to_string()))
         .collect();
-    let chans: Vec<(&str, &str)> = names.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let chans: Vec<(&str, &str)> = names
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
     let mut w = record::HistoryWriter::create(out, &chans)
         .with_context(|| format!("creating {}", out.display()))?;
     w.set_attr("scenario", &path.display().to_string())?;
@@ -112,22 +118,29 @@ fn cmd_run(path: &Path, out: &Path, duration: Option<f64>, no_plot: bool) -> Res
     let mut last_flush = Instant::now();
     let t0 = Instant::now();
     let mut io_err: Option<record::RecordError> = None;
-    vtdm::run(&model, plan.integrator, plan.dt, plan.steps, plan.every, &mut |s| {
-        let row = probes.row(&model, s);
-        hist.time.push(s.time);
-        for (c, v) in hist.channels.iter_mut().zip(row) {
-            c.values.push(*v);
-        }
-        if let Err(e) = w.append(s.time, row) {
-            io_err.get_or_insert(e);
-        }
-        if last_flush.elapsed().as_secs_f64() > 2.0 {
-            let _ = w.flush();
-            last_flush = Instant::now();
-        }
-        bar.set_position(s.step as u64);
-        Ok(())
-    })?;
+    vtdm::run(
+        &model,
+        plan.integrator,
+        plan.dt,
+        plan.steps,
+        plan.every,
+        &mut |s| {
+            let row = probes.row(&model, s);
+            hist.time.push(s.time);
+            for (c, v) in hist.channels.iter_mut().zip(row) {
+                c.values.push(*v);
+            }
+            if let Err(e) = w.append(s.time, row) {
+                io_err.get_or_insert(e);
+            }
+            if last_flush.elapsed().as_secs_f64() > 2.0 {
+                let _ = w.flush();
+                last_flush = Instant::now();
+            }
+            bar.set_position(s.step as u64);
+            Ok(())
+        },
+    )?;
     bar.finish_and_clear();
     if let Some(e) = io_err {
         return Err(e.into());
@@ -135,7 +148,10 @@ fn cmd_run(path: &Path, out: &Path, duration: Option<f64>, no_plot: bool) -> Res
     w.finish()?;
     let csv = out.with_extension("csv");
     hist.write_csv(&csv)?;
-    let p = hist.channel("P1").map(|c| c.values.clone()).unwrap_or_default();
+    let p = hist
+        .channel("P1")
+        .map(|c| c.values.clone())
+        .unwrap_or_default();
     let peak = (1..=4)
         .filter_map(|j| hist.channel(&format!("P{j}")))
         .flat_map(|c| c.values.iter().copied())
