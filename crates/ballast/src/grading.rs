@@ -153,9 +153,19 @@ impl GradingScenario {
             "clump" => {
                 let mut f = FillSpec::clump(r);
                 if let (Some(e), Some(sp)) = (f.edge.as_mut(), self.fill.edge_spacing_m) {
+                    if !(sp >= 0.05 * r && sp <= 10.0 * r) {
+                        return Err(BallastError::invalid(
+                            "fill.edge_spacing_m",
+                            sp,
+                            &format!(
+                                "must be in [0.05, 10] x disk_radius_m = [{}, {}] m",
+                                0.05 * r,
+                                10.0 * r
+                            ),
+                        ));
+                    }
                     e.spacing = sp;
                 }
-                f.validate("fill")?;
                 Ok(f)
             }
             "cluster" => Ok(FillSpec::cluster(r)),

@@ -213,6 +213,80 @@ pub fn outlines_from_dir(
     Ok(out)
 }
 
+/// One stone of a user's silhouettes: outline, filled stone, shape statistics, fill quality.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoneReport {
+    pub outline: Outline,
+    pub stone: Stone,
+    pub stats: geom::ShapeStats,
+    pub fill: crate::fill::FillQuality,
+}
+
+/// The whole image path for a directory of PNG silhouettes at `scale` m per pixel: outlines,
+/// stones filled by `spec`, their shape statistics and fill quality. What a command-line tool
+/// calls for a user's own photographs (the shipped library goes through the same functions).
+pub fn stones_from_dir(
+    dir: &Path,
+    scale: f64,
+    opts: &ImageOptions,
+    spec: &FillSpec,
+) -> Result<Vec<StoneReport>, BallastError> {
+    spec.validate("fill")?;
+    let outs = outlines_from_dir(dir, scale, opts)?;
+    use rayon::prelude::*;
+    Ok(outs
+        .into_par_iter()
+        .map(|o| {
+            let stone = Stone::from_outline(&o.points, spec);
+            let fill = crate::fill::quality(&stone.outline, &stone.disks);
+            StoneReport {
+                stats: geom::shape_stats(&o.points),
+                stone,
+                fill,
+                outline: o,
+            }
+        })
+        .collect())
+}
+
+/// A plain-text table of [`stones_from_dir`]'s result, one row per stone and a mean row.
+pub fn summary_table(rows: &[StoneReport]) -> String {
+    let mut s = String::from(
+        "stone                 sieve_mm  area_mm2  AR     convex  circ   disks  area_err  perim_err  holes  border\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{:<21} {:8.2} {:9.1} {:6.3} {:6.3} {:6.3} {:6} {:9.4} {:10.4} {:6} {:6}\n",
+            r.outline.source,
+            r.stats.feret_min * 1e3,
+            r.stats.area * 1e6,
+            r.stats.aspect_ratio,
+            r.stats.convexity,
+            r.stats.circularity,
+            r.fill.n_disks,
+            r.fill.area_error,
+            r.fill.perimeter_error,
+            r.outline.holes,
+            r.outline.touches_border
+        );
+    }
+    let n = rows.len().max(1) as f64;
+    let m = |f: &dyn Fn(&StoneReport) -> f64| rows.iter().map(f).sum::<f64>() / n;
+    s += &format!(
+        "mean ({:3} stones)      {:8.2} {:9.1} {:6.3} {:6.3} {:6.3} {:6.1} {:9.4} {:10.4}\n",
+        rows.len(),
+        m(&|r| r.stats.feret_min * 1e3),
+        m(&|r| r.stats.area * 1e6),
+        m(&|r| r.stats.aspect_ratio),
+        m(&|r| r.stats.convexity),
+        m(&|r| r.stats.circularity),
+        m(&|r| r.fill.n_disks as f64),
+        m(&|r| r.fill.area_error),
+        m(&|r| r.fill.perimeter_error)
+    );
+    s
+}
+
 /// A stone ready for the DEM: outline and disks in its own frame (centroid at the origin).
 /// A bonded cluster is its disks plus [`Stone::touching_pairs`] as bonds; a rigid clump is its
 /// disks plus the outline's mass and moment of inertia.
