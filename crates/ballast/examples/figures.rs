@@ -4,7 +4,7 @@
 //! `cargo run --release -p ballast --example figures`
 use ballast::fill::{quality, FillSpec};
 use ballast::geom::P2;
-use ballast::grading::{report, select, GradingScenario};
+use ballast::grading::{report, select, select_by, GradingScenario, SieveMeasure};
 use ballast::library::Stone;
 use ballast::shapes::{generate, write_sheets, LibrarySpec};
 use ballast::sleeper::{SleeperSpec, SleeperTemplate};
@@ -145,6 +145,14 @@ fn main() {
         let g = sc.validate().unwrap();
         let t = std::time::Instant::now();
         let sel = select(&g, &shapes, sc.solid_area(), sc.selection.seed).unwrap();
+        for m in [
+            SieveMeasure::MinFeret,
+            SieveMeasure::MaxFeret,
+            SieveMeasure::EquivalentDiameter,
+        ] {
+            let s2 = select_by(&g, &shapes, sc.solid_area(), sc.selection.seed, m).unwrap();
+            println!("{name}: sieve measure {m:?}: {} stones", s2.stones.len());
+        }
         let t_sel = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let stones = sel.build(&shapes, &sc.fill_spec().unwrap());

@@ -65,6 +65,32 @@ pub struct SelectionToml {
     pub bulk_density_kg_m3: f64,
     /// Density of the rock (kg/m^3): paper Table 1, 2600.
     pub particle_density_kg_m3: f64,
+    /// The 2D size a stone is sieved by: "min_feret" (default, see module doc), "max_feret"
+    /// or "equivalent_diameter" (of the disk of equal area). The paper does not say which.
+    #[serde(default)]
+    pub sieve_measure: SieveMeasure,
+}
+
+/// Which 2D size classifies a stone against the sieves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SieveMeasure {
+    #[default]
+    MinFeret,
+    MaxFeret,
+    EquivalentDiameter,
+}
+
+impl SieveMeasure {
+    pub fn of(&self, p: &[P2]) -> f64 {
+        match self {
+            SieveMeasure::MinFeret => geom::feret(p).0,
+            SieveMeasure::MaxFeret => geom::feret(p).1,
+            SieveMeasure::EquivalentDiameter => {
+                2.0 * (geom::signed_area(p).abs() / std::f64::consts::PI).sqrt()
+            }
+        }
+    }
 }
 
 /// `[fill]`: how each selected stone is filled with disks.
@@ -348,7 +374,7 @@ pub struct Selected {
     pub shape: usize,
     pub scale: f64,
     pub angle: f64,
-    /// Sieve size after scaling (m).
+    /// Sieve size after scaling (m), by the selection's [`SieveMeasure`].
     pub sieve_size: f64,
     /// Outline area after scaling (m^2).
     pub area: f64,
@@ -400,6 +426,17 @@ pub fn select(
     target_area: f64,
     seed: u64,
 ) -> Result<Selection, BallastError> {
+    select_by(g, library, target_area, seed, SieveMeasure::MinFeret)
+}
+
+/// [`select`] with the sieve size measured by `measure`.
+pub fn select_by(
+    g: &Grading,
+    library: &[Vec<P2>],
+    target_area: f64,
+    seed: u64,
+    measure: SieveMeasure,
+) -> Result<Selection, BallastError> {
     if library.is_empty() {
         return Err(BallastError::invalid(
             "library",
@@ -416,7 +453,7 @@ pub fn select(
     }
     let props: Vec<(f64, f64)> = library
         .iter()
-        .map(|p| (geom::feret(p).0, geom::signed_area(p).abs()))
+        .map(|p| (measure.of(p), geom::signed_area(p).abs()))
         .collect();
     let mut rng = SplitMix64::new(seed);
     let mut stones = Vec::new();

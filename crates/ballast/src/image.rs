@@ -183,4 +183,46 @@ mod tests {
         assert!(e.contains("bad.png"), "{e}");
         std::fs::remove_dir_all(dir).ok();
     }
+
+    fn encode(path: &Path, w: u32, h: u32, ct: png::ColorType, bd: png::BitDepth, data: &[u8]) {
+        let f = std::fs::File::create(path).unwrap();
+        let mut e = png::Encoder::new(f, w, h);
+        e.set_color(ct);
+        e.set_depth(bd);
+        let mut wr = e.write_header().unwrap();
+        wr.write_image_data(data).unwrap();
+    }
+
+    #[test]
+    fn one_bit_and_rgba_silhouettes() {
+        let dir = std::env::temp_dir().join(format!("ballast-img2-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // 1-bit: 8 x 2, first row 0b1111_0000 -> white white white white black ...
+        let p = dir.join("bits.png");
+        encode(
+            &p,
+            8,
+            2,
+            png::ColorType::Grayscale,
+            png::BitDepth::One,
+            &[0b1111_0000, 0b0000_1111],
+        );
+        let g = read_png(&p).unwrap();
+        assert_eq!(g.v[..8], [1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(g.v[8..], [0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]);
+        // RGBA: a transparent pixel reads as white background, an opaque red one by luminance
+        let p = dir.join("rgba.png");
+        encode(
+            &p,
+            2,
+            1,
+            png::ColorType::Rgba,
+            png::BitDepth::Eight,
+            &[0, 0, 0, 0, 255, 0, 0, 255],
+        );
+        let g = read_png(&p).unwrap();
+        assert!((g.v[0] - 1.0).abs() < 1e-12);
+        assert!((g.v[1] - 0.299).abs() < 1e-12);
+        std::fs::remove_dir_all(dir).ok();
+    }
 }

@@ -5,7 +5,7 @@
 use crate::error::BallastError;
 use crate::fill::{quality, FillQuality, FillSpec};
 use crate::geom::{self, ShapeStats, P2};
-use crate::grading::{report, select, GradingReport, GradingScenario};
+use crate::grading::{report, select_by, GradingReport, GradingScenario};
 use crate::library::{outlines_from_dir, ImageOptions, Outline, Stone};
 use crate::shapes::{generate, write_sheets, LibrarySpec};
 use crate::sleeper::{SleeperSpec, SleeperTemplate};
@@ -131,7 +131,13 @@ pub fn grading_run(text: &str, shapes: &[Vec<P2>]) -> Result<GradingReport, Ball
         message: e.to_string(),
     })?;
     let g = sc.validate()?;
-    let sel = select(&g, shapes, sc.solid_area(), sc.selection.seed)?;
+    let sel = select_by(
+        &g,
+        shapes,
+        sc.solid_area(),
+        sc.selection.seed,
+        sc.selection.sieve_measure,
+    )?;
     Ok(report(&g, &sel))
 }
 
