@@ -173,13 +173,25 @@ fn abort<T: Transport>(t: &mut T, e: CouplingError) -> CouplingError {
             }
     );
     if !peer_gone {
+        let mut reason = e.to_string();
+        if reason.len() > MAX_REASON {
+            // the text may quote peer-sent strings: keep the frame small, cut at a char boundary
+            let cut = (0..=MAX_REASON)
+                .rev()
+                .find(|&i| reason.is_char_boundary(i))
+                .unwrap_or(0);
+            reason.truncate(cut);
+        }
         let _ = t.send(&Message::Abort {
             step: e.step().unwrap_or(0),
-            reason: e.to_string(),
+            reason,
         });
     }
     e
 }
+
+/// Longest reason we put in an Abort (bytes).
+const MAX_REASON: usize = 4096;
 
 /// Receives the peer's hello and checks it.
 fn receive_hello<T: Transport>(

@@ -517,6 +517,29 @@ fn silent_stranger_does_not_block_the_run() {
     assert_eq!(r.unwrap().end_step, 20);
 }
 
+/// A peer whose hello quotes a huge string still gets a (shortened) Abort, not silence.
+#[test]
+fn refusal_of_a_huge_hello_is_still_sent() {
+    let (r, reply, _) = with_server(opts(3_000), 10, |addr| {
+        let mut t = TcpTransport::connect(addr, &opts(3_000)).unwrap();
+        let Message::Hello(mut h) = dem_hello(Role::DemClient, TOKEN, DT) else {
+            unreachable!()
+        };
+        h.units = "x".repeat(65_500); // the reason quoting it is above the 64 KiB string cap
+        t.send(&Message::Hello(h)).unwrap();
+        t.recv().unwrap()
+    });
+    assert!(r.unwrap_err().to_string().contains("units mismatch"));
+    let Message::Abort { reason, .. } = reply else {
+        panic!("expected Abort, got {reply:?}")
+    };
+    assert!(
+        reason.contains("units mismatch") && reason.len() <= 4096,
+        "{}",
+        reason.len()
+    );
+}
+
 #[test]
 fn non_loopback_bind_refused_by_default() {
     let e = TcpServer::bind("0.0.0.0:0".parse().unwrap(), TcpOptions::default())
