@@ -200,6 +200,7 @@ fn run_newmark(
     let mut tmp = vec![0.0; nd];
     let mut b = nalgebra::DVector::<f64>::zeros(nd);
     let mut xn = vec![0.0; nd];
+    let mut a_eval = vec![0.0; nd];
     let (c0, c1, c2, c3) = (4.0 / (dt * dt), 4.0 / dt, 2.0 / dt, dt * dt / 2.0);
     for step in 0..steps {
         let t = (step + 1) as f64 * dt;
@@ -261,7 +262,6 @@ fn run_newmark(
         if (step + 1) % every == 0 || step + 1 == steps {
             check_finite(step + 1, t, &x, model)?;
             // forces of the state for the outputs (accelerations from the scheme are kept)
-            let mut a_eval = vec![0.0; nd];
             model.accelerations(t, &x, &v, &mut a_eval, &mut sc);
             observe(&Sample {
                 step: step + 1,

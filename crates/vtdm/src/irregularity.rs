@@ -428,6 +428,39 @@ mod tests {
     }
 
     #[test]
+    fn csv_profile_is_read_and_interpolated_and_bad_lines_are_named() {
+        let dir = std::env::temp_dir().join(format!("vtdm-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("p.csv");
+        std::fs::write(
+            &f,
+            "position,elevation\n# measured\n0.0,0.0\n1.0,0.001\n2.0,0.0\n",
+        )
+        .unwrap();
+        let p = IrregularityParams {
+            profile: ProfileSource::Csv {
+                path: f.display().to_string(),
+                offset: 10.0,
+                scale: 1.0,
+            },
+            fade_in: 0.0,
+            grid_step: 0.01,
+            ..IrregularityParams::default()
+        };
+        let prof = RailProfile::build(&p, 50.0, 0.0, "irregularity").unwrap();
+        assert_relative_eq!(prof.elevation(10.5, 100.0), 5e-4, max_relative = 1e-9);
+        assert_relative_eq!(prof.elevation(11.0, 100.0), 1e-3, max_relative = 1e-9);
+        assert_eq!(prof.elevation(5.0, 100.0), 0.0);
+        std::fs::write(&f, "0.0,0.0\n1.0,abc\n").unwrap();
+        let e = RailProfile::build(&p, 50.0, 0.0, "irregularity")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 2"), "{e}");
+        std::fs::write(&f, "0.0,0.0\n0.0,0.001\n").unwrap();
+        assert!(RailProfile::build(&p, 50.0, 0.0, "irregularity").is_err());
+    }
+
+    #[test]
     fn fra_class6_is_smoother_than_class1() {
         for w in [0.1, 1.0, 5.0] {
             assert!(Spectrum::FraClass6.psd(w) < Spectrum::FraClass1.psd(w));

@@ -165,7 +165,13 @@ impl Scenario {
                 &format!("must be <= {limit:.3e} s (explicit stability limit of this model)"),
             ));
         }
-        let every = ((r.output_interval / dt).round() as usize).max(1);
+        // an automatic step divides the output interval exactly
+        let (dt, every) = if r.dt > 0.0 {
+            (dt, ((r.output_interval / dt).round() as usize).max(1))
+        } else {
+            let every = ((r.output_interval / dt).ceil() as usize).max(1);
+            (r.output_interval / every as f64, every)
+        };
         let steps = (r.duration / dt).round() as usize;
         let mut sensors = self.sensors.clone();
         if sensors.is_empty() {

@@ -328,6 +328,20 @@ pub fn run_all() -> Result<Report> {
     Ok(rep)
 }
 
+/// CPU time of this process (user + system), s, from /proc/self/stat (Linux; 0 elsewhere).
+/// Reported beside wall time because the benchmark machine is shared.
+fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // field 14 is index 11 after the state field (index 0 = field 3); clock ticks at 100 Hz
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 /// Times a 1 s passage of the paper case (no per-step output), best of `repeat`.
 pub fn bench(repeat: usize) -> Result<String> {
     let mut sc = paper_variant();
@@ -336,20 +350,24 @@ pub fn bench(repeat: usize) -> Result<String> {
     let (m, plan) = sc.build()?;
     let build = t_build.elapsed().as_secs_f64();
     let mut best = f64::MAX;
+    let mut best_cpu = f64::MAX;
     let mut peak = 0.0;
     for _ in 0..repeat {
         let t0 = Instant::now();
+        let c0 = process_cpu_seconds();
         let mut pk = 0.0f64;
         run(&m, plan.integrator, plan.dt, plan.steps, 100, &mut |s| {
             pk = s.scratch.contact.iter().fold(pk, |a, &b| a.max(b));
             Ok(())
         })?;
         best = best.min(t0.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(process_cpu_seconds() - c0);
         peak = pk;
     }
     Ok(format!(
         "vtdm bench: 1 s passage, {} modes, {} sleepers ({} dofs), dt = {:.3e} s, {} steps: \
-         best of {repeat}: {best:.3} s wall (model build {build:.3} s); peak force (sampled) {:.1} kN",
+         best of {repeat}: {best:.3} s wall, {best_cpu:.2} s CPU (model build {build:.3} s); \
+         peak force (sampled) {:.1} kN",
         m.n_modes,
         m.n_sleepers(),
         m.n_dofs(),
