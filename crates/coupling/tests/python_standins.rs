@@ -378,3 +378,90 @@ fn killed_python_client_is_reported_with_the_step() {
     println!("after the kill: {msg}");
     assert!(e.step().unwrap() > 0 && msg.contains("closed"), "{msg}");
 }
+
+/// The Python implementation of the protocol makes the same bytes as `proto` for the worked
+/// examples of docs/protocol.md, and decodes every kind `proto` makes.
+#[test]
+fn python_codec_matches_proto_bytes() {
+    if !have_python() {
+        return;
+    }
+    use proto::{Checkpoint, Hello, InterfaceDescription, Message, Role, StepForces, StepState};
+    let msgs = [
+        Message::StepForces(StepForces {
+            step: 42,
+            forces: vec![[0.0, -1500.0], [250.5, -1.0]],
+        }),
+        Message::Hello(Hello {
+            role: Role::DemClient,
+            protocol_version: 1,
+            step: 0,
+            dt: 5e-7,
+            slice_thickness: 1.3,
+            solver_name: "dem".into(),
+            units: "SI".into(),
+            token: "t0k".into(),
+        }),
+        Message::InterfaceDescription(InterfaceDescription {
+            ids: vec![7, 9, 11],
+            coords: vec![[0.0, 0.0], [0.1, -1e-300], [0.2, 5e300]],
+            segments: vec![[0, 1], [1, 2]],
+        }),
+        Message::StepState(StepState {
+            step: u64::MAX,
+            time: 1.5,
+            coords: vec![[1.0, 2.0], [-0.0, 3.0]],
+            velocities: vec![[4.0, 5.0], [6.0, f64::MIN_POSITIVE]],
+        }),
+        Message::CheckpointAck(Checkpoint {
+            step: 3,
+            tag: "step-0000000003".into(),
+        }),
+        Message::Finish { step: 17 },
+        Message::Abort {
+            step: 2,
+            reason: "größer als erlaubt".into(),
+        },
+    ];
+    let script = r#"
+import sys
+sys.path.insert(0, sys.argv[1])
+import dfcp
+frames = [
+    dfcp.step_forces(42, [(0.0, -1500.0), (250.5, -1.0)]),
+    dfcp.hello(dfcp.DEM_CLIENT, 0, 5e-7, 1.3, "dem", "t0k"),
+    dfcp.interface([7, 9, 11], [(0.0, 0.0), (0.1, -1e-300), (0.2, 5e300)], [(0, 1), (1, 2)]),
+    dfcp.step_state(2**64 - 1, 1.5, [(1.0, 2.0), (-0.0, 3.0)], [(4.0, 5.0), (6.0, sys.float_info.min)]),
+    dfcp.checkpoint_ack(3, "step-0000000003"),
+    dfcp.finish(17),
+    dfcp.abort(2, "größer als erlaubt"),
+]
+for f in frames:
+    # each frame must also decode in Python
+    assert dfcp.parse(f[6] | (f[7] << 8), f[16:])["kind"]
+    print(f.hex())
+"#;
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(standins())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let py: Vec<String> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    assert_eq!(py.len(), msgs.len());
+    for (m, h) in msgs.iter().zip(&py) {
+        let mut b = Vec::new();
+        proto::encode(m, &mut b).unwrap();
+        let rust: String = b.iter().map(|x| format!("{x:02x}")).collect();
+        assert_eq!(&rust, h, "{:?}", m.kind());
+    }
+}
