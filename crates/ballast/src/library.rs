@@ -308,7 +308,15 @@ impl Stone {
         if geom::signed_area(&pts) < 0.0 {
             pts.reverse();
         }
-        let disks = fill_outline(&pts, [0.0, 0.0], spec);
+        let mut disks = fill_outline(&pts, [0.0, 0.0], spec);
+        if disks.is_empty() {
+            // a stone narrower than the fill can represent still needs a body: one disk at
+            // the centroid (the grading validation keeps stones at least one diameter wide)
+            disks.push(Disk {
+                centre: [0.0, 0.0],
+                radius: spec.radius,
+            });
+        }
         Stone {
             area: geom::signed_area(&pts),
             sieve_size: geom::feret(&pts).0,
@@ -334,6 +342,22 @@ impl Stone {
     pub fn inertia_per_thickness(&self, density: f64) -> f64 {
         let (ixx, iyy, _) = geom::second_moments(&self.outline);
         density * (ixx + iyy)
+    }
+
+    /// The disks placed in the world: rotated by `angle` (rad) about the centroid, then moved
+    /// to `position` (m). What a DEM builder calls at deposition.
+    pub fn placed(&self, position: P2, angle: f64) -> Vec<Disk> {
+        let (s, c) = angle.sin_cos();
+        self.disks
+            .iter()
+            .map(|d| Disk {
+                centre: [
+                    position[0] + c * d.centre[0] - s * d.centre[1],
+                    position[1] + s * d.centre[0] + c * d.centre[1],
+                ],
+                radius: d.radius,
+            })
+            .collect()
     }
 
     pub fn disk_centres(&self) -> Vec<P2> {

@@ -103,3 +103,41 @@ fn user_photographs_directory_path() {
     std::fs::remove_dir_all(&dir).ok();
     std::fs::remove_dir_all(&empty).ok();
 }
+
+#[test]
+fn bed_stones_same_on_one_thread_and_every_stone_has_disks() {
+    let dir = tmp("threads");
+    let lib = library_round_trip(&dir).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let shapes = lib.shapes();
+    let sc: GradingScenario = toml::from_str(verification::AREMA_4A).unwrap();
+    let g = sc.validate().unwrap();
+    let sel = ballast::grading::select(&g, &shapes, sc.solid_area(), sc.selection.seed).unwrap();
+    let spec = sc.fill_spec().unwrap();
+    let many = sel.build(&shapes, &spec);
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| sel.build(&shapes, &spec));
+    assert_eq!(many, one);
+    assert!(many.iter().all(|s| !s.disks.is_empty()));
+    // disks of a clump stay inside the outline up to 0.1 r (edge rule) everywhere
+    for s in many.iter().take(200) {
+        for d in &s.disks {
+            let depth = ballast::geom::depth(&s.outline, d.centre);
+            assert!(
+                depth >= 0.9 * d.radius - 1e-9 || s.disks.len() == 1,
+                "{depth}"
+            );
+        }
+    }
+    // placing keeps distances
+    let p = many[0].placed([1.0, 2.0], 0.7);
+    let a = ballast::geom::dist(
+        many[0].disks[0].centre,
+        many[0].disks[1 % many[0].disks.len()].centre,
+    );
+    let b = ballast::geom::dist(p[0].centre, p[1 % p.len()].centre);
+    assert!((a - b).abs() < 1e-12);
+}
