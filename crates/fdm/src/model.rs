@@ -817,6 +817,15 @@ impl Model {
         }
     }
 
+    /// Time step for a static stage with local damping `alpha`: 0.9 of the stable limit divided by
+    /// sqrt(1 + alpha). Local damping multiplies a force that opposes the velocity by (1 + alpha), which
+    /// acts like a stiffness (1 + alpha) times larger on the decelerating half of each oscillation and
+    /// lowers the stable step by sqrt(1 + alpha) (seen: the paper's block, zones of aspect ratio 2,
+    /// diverged at 0.9 of the limit with alpha = 0.8).
+    pub fn static_dt(&self, alpha: f64) -> f64 {
+        0.9 * self.stable_dt() / (1.0 + alpha).sqrt()
+    }
+
     /// Static stage (FLAC's "solve"): local damping, steps of `dt` until the unbalanced-force ratio
     /// falls below `tol` (checked every 10 steps) or `max_steps` pass. Returns the steps taken.
     /// The damping in force before the call is restored after it.

@@ -124,7 +124,7 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
     let mut static_steps = 0;
     let mut e0 = Vec::new();
     if geostatic {
-        let dt = 0.9 * m.stable_dt();
+        let dt = m.static_dt(s.geostatic.local_damping);
         log(&format!(
             "geostatic stage: {} zones, dt {dt:.3e} s, local damping {}, ratio {:e}",
             m.grid.n_zones(),

@@ -198,18 +198,20 @@ pub fn fixed_boundary_reflection() -> Result<Case, FdmError> {
     ))
 }
 
-/// Lamb's problem on the half-space: a vertical Ricker line force at x = 0 on the surface of a
-/// half-model (symmetry plane x = 0 on rollers, viscous-spring right and bottom), vertical surface
-/// velocity at x = 4 m and 12 m; the Rayleigh speed from the delay of the cross-correlation peak.
+/// Lamb's problem on the half-space: a vertical Ricker line force (20 Hz) at x = 0 on the surface of
+/// a half-model 40 m x 20 m (symmetry plane x = 0 on rollers, viscous-spring right side and base),
+/// vertical surface velocity at x = 8 m and 24 m. Each record is windowed (Hann, +-1.5 / f0) around
+/// the Rayleigh arrival expected at 0.92 c_s, which keeps the P and S arrivals out; the Rayleigh speed
+/// is the distance over the delay of the cross-correlation peak.
 pub fn rayleigh_wave_speed(dx: f64) -> Result<Case, FdmError> {
-    let (w, d) = (24.0, 12.0);
+    let (w, d) = (40.0, 20.0);
     let nx = (w / dx).round() as usize;
     let ny = (d / dx).round() as usize;
     let mut m = block([0.0, -d], w, d, nx, ny, halfspace_material());
     m.fix_group("left", FIX_X)?;
     m.add_viscous_boundary("right", [1.0, 0.0], 1.33, 0.67, w)?;
     m.add_viscous_boundary("bottom", [0.0, -1.0], 1.33, 0.67, d)?;
-    let f0 = 25.0;
+    let f0 = 20.0;
     let t0 = 1.2 / f0;
     let src = m.grid.nearest_gp([0.0, 0.0]);
     m.loads.push(crate::model::PointLoad {
@@ -217,21 +219,36 @@ pub fn rayleigh_wave_speed(dx: f64) -> Result<Case, FdmError> {
         force: [0.0, -0.5e3], // half of the line load on the half-model
         time: TimeFn::Ricker { f0, t0 },
     });
-    let xs = [4.0, 12.0];
+    let xs = [8.0, 24.0];
     let probes: Vec<u32> = xs.iter().map(|&x| m.grid.nearest_gp([x, 0.0])).collect();
     let dt = 0.5 * m.stable_dt();
+    let cs = (m.zone_elastic[0].g / 2000.0).sqrt();
     let mut sig = vec![Vec::new(); 2];
-    let t_end = t0 + 12.0 / 130.0 + 1.5 / f0;
+    let mut times = Vec::new();
+    let t_end = t0 + xs[1] / (0.92 * cs) + 2.0 / f0;
     while m.time < t_end {
         m.step(dt);
+        times.push(m.time - 0.5 * dt);
         for k in 0..2 {
             sig[k].push(m.v[probes[k] as usize][1]);
         }
     }
     m.check_finite()?;
+    let half = 1.5 / f0;
+    for k in 0..2 {
+        let tc = t0 + m.grid.x0[probes[k] as usize][0] / (0.92 * cs);
+        for (i, &t) in times.iter().enumerate() {
+            let r = (t - tc) / half;
+            let wgt = if r.abs() < 1.0 {
+                0.5 * (1.0 + (std::f64::consts::PI * r).cos())
+            } else {
+                0.0
+            };
+            sig[k][i] *= wgt;
+        }
+    }
     let lag = xcorr_lag(&sig[0], &sig[1]) * dt;
     let dist = m.grid.x0[probes[1] as usize][0] - m.grid.x0[probes[0] as usize][0];
-    let cs = (m.zone_elastic[0].g / 2000.0).sqrt();
     Ok(Case::relative(
         "rayleigh_wave_speed",
         dist / lag,
@@ -282,7 +299,7 @@ pub fn flamant(dx: f64, depths: &[f64]) -> Result<Vec<f64>, FdmError> {
     let p = 100e3;
     let src = m.grid.nearest_gp([0.0, 0.0]);
     m.applied[src as usize][1] = -0.5 * p;
-    let dt = 0.9 * m.stable_dt();
+    let dt = m.static_dt(0.8);
     m.solve_static(dt, 0.8, 1e-6, 400_000)?;
     let nxz = m.grid.nx;
     let col = |i: usize, depth: f64| -> f64 {
@@ -366,7 +383,7 @@ pub fn geostatic_column() -> Result<(f64, f64), FdmError> {
     m.fix_group("bottom", FIX_X | FIX_Y)?;
     m.fix_group("left", FIX_X)?;
     m.fix_group("right", FIX_X)?;
-    let dt = 0.9 * m.stable_dt();
+    let dt = m.static_dt(0.8);
     m.solve_static(dt, 0.8, 1e-7, 500_000)?;
     // base of the subgrade body: extrapolate the body's two lowest zone rows linearly
     let nx = m.grid.nx;
@@ -528,7 +545,7 @@ pub fn all_cases() -> Result<Vec<Case>, FdmError> {
     v.push(pwave_speed(0.05)?);
     v.push(viscous_boundary_reflection()?);
     v.push(fixed_boundary_reflection()?);
-    v.push(rayleigh_wave_speed(0.1)?);
+    v.push(rayleigh_wave_speed(0.2)?);
     v.extend(geostatic_cases()?);
     v.push(rayleigh_damping_ratio()?);
     v.push(large_strain_rigid_rotation()?);

@@ -50,7 +50,7 @@ fn large_strain_rigid_rotation() {
 
 #[test]
 fn rayleigh_wave_speed() {
-    check(verify::rayleigh_wave_speed(0.1).unwrap());
+    check(verify::rayleigh_wave_speed(0.2).unwrap());
 }
 
 /// The verify suite's resolution (0.1 m zones, 10,000 zones static).
