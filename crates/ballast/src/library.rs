@@ -85,6 +85,23 @@ pub fn outlines_from_grey(
             "metres per pixel, must be > 0",
         ));
     }
+    if img.width == 0 || img.height == 0 || img.v.len() != img.width * img.height {
+        return Err(BallastError::invalid(
+            &format!("image {source}"),
+            format!("{} x {} with {} values", img.width, img.height, img.v.len()),
+            "must be non-empty with width x height values",
+        ));
+    }
+    if !(opts.simplify_px >= 0.0 && opts.min_area_px >= 0.0) {
+        return Err(BallastError::invalid(
+            "image options",
+            format!(
+                "simplify_px {} min_area_px {}",
+                opts.simplify_px, opts.min_area_px
+            ),
+            "both must be >= 0 pixels",
+        ));
+    }
     let t = match opts.threshold {
         Threshold::Fixed(t) if t > 0.0 && t < 1.0 => t,
         Threshold::Fixed(t) => {

@@ -141,3 +141,37 @@ fn bed_stones_same_on_one_thread_and_every_stone_has_disks() {
     let b = ballast::geom::dist(p[0].centre, p[1 % p.len()].centre);
     assert!((a - b).abs() < 1e-12);
 }
+
+#[test]
+fn noisy_photograph_still_gives_the_stones() {
+    // three library stones on one sheet with Gaussian noise of 0.2 grey levels (so that single
+    // pixels cross the threshold: specks outside, pinholes inside), as a poor photograph would
+    // have: Otsu + the blob and hole filters + simplification recover them
+    let dir = tmp("noisy");
+    let spec = LibrarySpec {
+        count: 3,
+        sheet_px: 700,
+        ..LibrarySpec::shipped()
+    };
+    let gen = generate(&spec);
+    let placed = write_sheets(&gen, &spec, &dir).unwrap();
+    let mut img = read_png(&placed[0].file).unwrap();
+    let mut rng = ballast::rng::SplitMix64::new(5);
+    for v in img.v.iter_mut() {
+        *v = (*v + 0.2 * rng.normal()).clamp(0.0, 1.0);
+    }
+    let noisy = dir.join("noisy.png");
+    ballast::image::write_png(&noisy, &img).unwrap();
+    std::fs::remove_file(&placed[0].file).unwrap();
+    let o =
+        ballast::library::outlines_from_dir(&dir, spec.pixel_size, &Default::default()).unwrap();
+    assert_eq!(o.len(), 3);
+    let mut a: Vec<f64> = o.iter().map(|x| x.area).collect();
+    let mut b: Vec<f64> = gen.iter().map(|g| ballast::geom::signed_area(g)).collect();
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x / y - 1.0).abs() < 0.02, "{x} {y}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
