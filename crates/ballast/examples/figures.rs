@@ -89,7 +89,7 @@ fn main() {
     println!("| Feret ratio | {} |", q(&|s| s.feret_ratio));
     println!("| convexity | {} |", q(&|s| s.convexity));
     println!("| circularity | {} |", q(&|s| s.circularity));
-    println!("| roundness (ImageJ) | {} |", q(&|s| s.roundness));
+    println!("| roundness 4A/(pi Fmax^2) | {} |", q(&|s| s.roundness));
     println!("| sieve size (mm) | {} |", q(&|s| s.feret_min * 1e3));
     println!(
         "| vertices after simplification | {:.1} | raw {:.1} |",

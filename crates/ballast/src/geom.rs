@@ -190,7 +190,9 @@ pub struct ShapeStats {
     pub convexity: f64,
     /// Circularity 4 pi A / P^2 (1 for a disk; falls with elongation and roughness).
     pub circularity: f64,
-    /// Roundness in ImageJ's definition, 4 A / (pi F_max^2) (1 for a disk).
+    /// Roundness 4 A / (pi F_max^2): area over the area of the circle whose diameter is the
+    /// longest caliper width (1 for a disk). ImageJ's "Round" uses the fitted ellipse's major
+    /// axis instead; Wadell's corner roundness is not computed.
     pub roundness: f64,
 }
 
