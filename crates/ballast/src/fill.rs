@@ -67,9 +67,10 @@ impl FillSpec {
 
     /// A gap-free fill for rigid clumps: lattice pitch sqrt(3) r (every point of the plane is
     /// within r of a lattice point), lattice disks wholly inside (inset r), and edge disks
-    /// tangent to the outline from inside (depth r) every r/2 of arclength. The union then lies
-    /// inside the outline (up to 0.1 r where edge disks are kept down to depth 0.9 r) and misses only the corners (it is close to the morphological opening
-    /// of the outline by a disk of radius r) and shallow scallops between edge disks
+    /// tangent to the outline from inside (depth r) every r/2 of arclength. The union then
+    /// lies inside the outline (up to 0.1 r where edge disks are kept down to depth 0.9 r) and
+    /// misses only the corners (it is close to the morphological opening of the outline by a
+    /// disk of radius r) and shallow scallops between edge disks
     /// (depth r (1 - cos(asin(1/4))) = 0.032 r).
     pub fn clump(radius: f64) -> FillSpec {
         FillSpec {
