@@ -97,6 +97,12 @@ impl Scenario {
         Ok(sc)
     }
 
+    /// Adds a local defect (the diagnosis tool's entry point; zero size means absent).
+    pub fn with_defect(mut self, d: Defect) -> Scenario {
+        self.defects.push(d);
+        self
+    }
+
     /// Speed in m/s.
     pub fn speed(&self) -> f64 {
         self.run.speed_km_h / 3.6

@@ -19,10 +19,18 @@ pub fn paper_scenario() -> Scenario {
     toml::from_str(PAPER_SCENARIO).expect("the shipped paper scenario parses")
 }
 
-/// The paper scenario without its sensors (variants change the model length).
+/// The paper scenario without its sensors.
 fn paper_variant() -> Scenario {
     let mut sc = paper_scenario();
     sc.sensors.clear();
+    sc
+}
+
+/// A shortened variant: the rail model sized to the shorter run (fewer sleepers and modes).
+fn short_variant(paper: &Scenario, duration: f64) -> Scenario {
+    let mut sc = paper.clone();
+    sc.run.duration = duration;
+    sc.track.sleeper_count = 0;
     sc
 }
 
@@ -131,10 +139,9 @@ pub fn run_all() -> Result<Report> {
 
     // static_wheel_load: smooth rail, 0.36 km/h
     {
-        let mut sc = paper.clone();
+        let mut sc = short_variant(&paper, 0.5);
         sc.irregularity = Default::default();
         sc.run.speed_km_h = 0.36;
-        sc.run.duration = 0.5;
         let (m, plan) = sc.build()?;
         let st = run_stats(&m, &plan, 0.0, 0)?;
         rep.push(Case::relative(
@@ -238,8 +245,7 @@ pub fn run_all() -> Result<Report> {
     }
     // zhai_vs_newmark_peak_force: the paper's case, 0.3 s, dt = 1e-5 s with both integrators
     {
-        let mut sc = paper.clone();
-        sc.run.duration = 0.3;
+        let mut sc = short_variant(&paper, 0.3);
         sc.run.dt = 1e-5;
         let from = 0.0;
         sc.run.integrator = Integrator::Zhai;
@@ -263,8 +269,7 @@ pub fn run_all() -> Result<Report> {
     }
     // mode_count_convergence: N and 2N modes at the same step
     {
-        let mut sc = paper.clone();
-        sc.run.duration = 0.5;
+        let mut sc = short_variant(&paper, 0.5);
         let (m1, _) = sc.build()?;
         let n1 = m1.n_modes;
         sc.track.mode_count = 2 * n1;

@@ -10,6 +10,7 @@ fn short() -> Scenario {
     let mut sc = paper_scenario();
     sc.sensors.clear();
     sc.run.duration = 0.1;
+    sc.track.sleeper_count = 0;
     sc
 }
 
