@@ -165,6 +165,7 @@ fn main() {
             stones.len()
         );
         r.plot(&figs.join(format!("{name}.png"))).unwrap();
+        r.write_csv(&figs.join(format!("{name}.csv"))).unwrap();
     }
     // sleeper (Fig. 7)
     let s = SleeperTemplate::build(&SleeperSpec::type_iii()).unwrap();

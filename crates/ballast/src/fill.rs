@@ -20,7 +20,7 @@ use crate::geom::{self, P2};
 use std::f64::consts::{PI, TAU};
 
 /// A disk in its body's frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Disk {
     pub centre: P2,
     pub radius: f64,

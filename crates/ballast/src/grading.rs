@@ -369,7 +369,7 @@ impl GradingToml {
 }
 
 /// One selected stone: which library shape, how scaled and turned.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Selected {
     pub shape: usize,
     pub scale: f64,
@@ -381,7 +381,7 @@ pub struct Selected {
 }
 
 /// The stones selected for a grading, in random (deposition) order.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Selection {
     pub stones: Vec<Selected>,
     pub target_area: f64,
@@ -508,7 +508,7 @@ pub fn select_by(
 }
 
 /// Target against achieved.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct GradingReport {
     pub name: String,
     pub sieves: Vec<f64>,
@@ -561,6 +561,28 @@ impl GradingReport {
             );
         }
         s + &format!("max deviation {:.4}\n", self.max_deviation)
+    }
+
+    /// The same numbers as CSV: sieve_mm, min, max, target, achieved (percent passing).
+    pub fn write_csv(&self, path: &Path) -> Result<(), BallastError> {
+        let mut s =
+            String::from("sieve_mm,min_percent,max_percent,target_percent,achieved_percent\n");
+        for i in 0..self.sieves.len() {
+            s += &format!(
+                "{},{},{},{},{}\n",
+                self.sieves[i] * 1e3,
+                self.min[i] * 100.0,
+                self.max[i] * 100.0,
+                self.target[i] * 100.0,
+                self.achieved[i] * 100.0
+            );
+        }
+        if let Some(d) = path.parent() {
+            if !d.as_os_str().is_empty() {
+                std::fs::create_dir_all(d).map_err(|e| BallastError::io(d, e))?;
+            }
+        }
+        std::fs::write(path, s).map_err(|e| BallastError::io(path, e))
     }
 
     /// A PNG like the paper's Fig. 3: band limits, target and achieved percentage passing
@@ -662,5 +684,11 @@ particle_density_kg_m3 = 2600.0
         assert!((r.achieved_area / 2.0 - 1.0).abs() < 0.01);
         let sel2 = select(&g, &sq, 2.0, 3).unwrap();
         assert_eq!(sel, sel2);
+        let p = std::env::temp_dir().join(format!("ballast-csv-{}/g.csv", std::process::id()));
+        r.write_csv(&p).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text.lines().count(), 6);
+        assert!(text.starts_with("sieve_mm,"));
+        std::fs::remove_dir_all(p.parent().unwrap()).ok();
     }
 }

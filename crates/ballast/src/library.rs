@@ -306,8 +306,9 @@ pub fn summary_table(rows: &[StoneReport]) -> String {
 
 /// A stone ready for the DEM: outline and disks in its own frame (centroid at the origin).
 /// A bonded cluster is its disks plus [`Stone::touching_pairs`] as bonds; a rigid clump is its
-/// disks plus the outline's mass and moment of inertia.
-#[derive(Debug, Clone, PartialEq)]
+/// disks plus the outline's mass and moment of inertia. Serde-serialisable, so a selected bed
+/// can be saved and reloaded without redoing the image path.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stone {
     /// Counter-clockwise, centroid at the origin (m).
     pub outline: Vec<P2>,

@@ -54,7 +54,7 @@ impl SleeperSpec {
 
 /// The sleeper clump and its fastener, in the sleeper's frame: origin at the centre of the
 /// bottom face, y up. Everything a clump builder needs.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SleeperTemplate {
     /// Counter-clockwise trapezoid (m).
     pub outline: Vec<P2>,
