@@ -159,7 +159,7 @@ pub fn fill_outline(p: &[P2], origin: P2, spec: &FillSpec) -> Vec<Disk> {
         let n_edge = ((per / e.spacing).round() as usize).max(3);
         let step = per / n_edge as f64;
         let n = p.len();
-        let mut s_next = 0.0;
+        let mut k = 0usize; // edge-disk positions tried, s = k step
         let mut s_acc = 0.0;
         for i in 0..n {
             let a = p[i];
@@ -170,8 +170,8 @@ pub fn fill_outline(p: &[P2], origin: P2, spec: &FillSpec) -> Vec<Disk> {
             }
             let t = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
             let nin = [-t[1], t[0]];
-            while s_next < s_acc + l && disks.len() < n_edge {
-                let u = s_next - s_acc;
+            while k < n_edge && (k as f64) * step < s_acc + l {
+                let u = k as f64 * step - s_acc;
                 let c = [
                     a[0] + u * t[0] + e.depth * nin[0],
                     a[1] + u * t[1] + e.depth * nin[1],
@@ -182,7 +182,7 @@ pub fn fill_outline(p: &[P2], origin: P2, spec: &FillSpec) -> Vec<Disk> {
                         radius: r,
                     });
                 }
-                s_next += step;
+                k += 1;
             }
             s_acc += l;
         }
