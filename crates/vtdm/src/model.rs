@@ -23,6 +23,9 @@ use std::f64::consts::PI;
 
 /// Number of vehicle degrees of freedom (half vehicle).
 pub const VEHICLE_DOFS: usize = 10;
+/// Largest model (degrees of freedom) accepted: the static solve is dense, 3000^2 x 8 B = 72 MB
+/// per matrix; about 450 m of rail at the default mode density.
+pub const MAX_DOFS: usize = 3000;
 /// Index of wheel 1's DOF within the vehicle block.
 pub const WHEEL0: usize = 6;
 
@@ -161,6 +164,18 @@ impl Model {
         } else {
             (length / track.mode_half_wavelength).ceil() as usize
         };
+        // the static initialisation (and Newmark) use dense matrices of n_dofs^2 entries
+        let nd = n_modes + 2 * ns + VEHICLE_DOFS;
+        if nd > MAX_DOFS {
+            return Err(VtdmError::invalid(
+                "track.sleeper_count",
+                ns,
+                &format!(
+                    "model too large: {n_modes} modes + 2 x {ns} sleepers + 10 = {nd} dofs > {MAX_DOFS} \
+                     (dense static solve); shorten the run or raise track.mode_half_wavelength"
+                ),
+            ));
+        }
         let py = pyramid(&track);
         let mb = track.ballast_mass.unwrap_or(py.ballast_mass);
         let kb = track.ballast_stiffness.unwrap_or(py.ballast_stiffness);
