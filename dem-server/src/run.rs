@@ -117,13 +117,19 @@ pub fn contact_piece(w: &DemWorld) -> Piece {
     let mut cells = Vec::new();
     let mut mag = Vec::new();
     let mut vecs = Vec::new();
-    for c in w.contacts.disk.iter().filter(|c| c.f != [0.0; 2]) {
+    for (c, f) in w
+        .contacts
+        .disk
+        .iter()
+        .zip(&w.contacts.force)
+        .filter(|(_, f)| f[0] != 0.0 || f[1] != 0.0)
+    {
         let k = points.len() as u32;
         points.push(w.disks.pos[c.i as usize]);
         points.push(w.disks.pos[c.j as usize]);
         cells.extend([k, k + 1]);
-        mag.push((c.f[0] * c.f[0] + c.f[1] * c.f[1]).sqrt());
-        vecs.push(c.f);
+        mag.push((f[0] * f[0] + f[1] * f[1]).sqrt());
+        vecs.push([f[0], f[1]]);
     }
     Piece {
         points,

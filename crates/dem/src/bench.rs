@@ -144,7 +144,12 @@ pub fn run_bench(bed: &Bed, steps: u64, ke_step: u64) -> Result<BenchResult, Dem
     }
     let seconds = t0.elapsed().as_secs_f64();
     crate::check_finite(&w)?;
-    let contacts = w.contacts.disk.iter().filter(|c| c.f != [0.0; 2]).count();
+    let contacts = w
+        .contacts
+        .force
+        .iter()
+        .filter(|f| f[0] != 0.0 || f[1] != 0.0)
+        .count();
     Ok(BenchResult {
         n: w.disks.len(),
         steps,

@@ -52,11 +52,12 @@ pub fn dashpot(m_eff: f64, k: f64, zeta: f64, gamma: f64) -> f64 {
 /// -c_s v_t acts only while not sliding (PFC default). A contact bond (`bond_strength` =
 /// Some((tensile N, shear N))) takes tension and does not slip until either strength is
 /// reached; then it breaks and the contact continues as an ordinary one.
-/// Returns nothing; writes the force on j and the two torques into `c`.
+/// `props` = (kn, ks, mu). Returns (force on j, torque on the body of i, of j).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn linear_slip_disks(
     c: &mut DiskContact,
+    props: &[f64; 3],
     xi: [f64; 2],
     ri: f64,
     ki: &Kin,
@@ -66,19 +67,19 @@ pub fn linear_slip_disks(
     dt: f64,
     coulomb_on_total: bool,
     bond_strength: Option<(f64, f64)>,
-) {
+) -> [f64; 4] {
+    let [kn, ks, mu] = *props;
     let d = [xj[0] - xi[0], xj[1] - xi[1]];
     let dist2 = d[0] * d[0] + d[1] * d[1];
     let rs = ri + rj;
     let mut bonded = bond_strength.is_some();
     if !bonded && dist2 >= rs * rs {
         c.fs = 0.0;
-        c.f = [0.0; 2];
-        c.tq = [0.0; 2];
-        return;
+        return [0.0; 4];
     }
     let dist = dist2.sqrt();
-    let n = [d[0] / dist, d[1] / dist];
+    let inv = 1.0 / dist;
+    let n = [d[0] * inv, d[1] * inv];
     let overlap = rs - dist;
     let s = ri - 0.5 * overlap;
     let cp = [xi[0] + n[0] * s, xi[1] + n[1] * s];
@@ -88,9 +89,9 @@ pub fn linear_slip_disks(
     let vn = vr[0] * n[0] + vr[1] * n[1];
     let t = [-n[1], n[0]];
     let vt = vr[0] * t[0] + vr[1] * t[1];
-    let fn_el = c.kn * overlap;
+    let fn_el = kn * overlap;
     let fn_tot = fn_el - c.cn * vn;
-    let mut fs = c.fs - c.ks * vt * dt;
+    let mut fs = c.fs - ks * vt * dt;
     let mut fsd = -c.cs * vt;
     if let Some((ns, ss)) = bond_strength {
         if -fn_el >= ns || fs.abs() >= ss {
@@ -98,9 +99,7 @@ pub fn linear_slip_disks(
             bonded = false;
             if overlap <= 0.0 {
                 c.fs = 0.0;
-                c.f = [0.0; 2];
-                c.tq = [0.0; 2];
-                return;
+                return [0.0; 4];
             }
         }
     }
@@ -110,7 +109,7 @@ pub fn linear_slip_disks(
         } else {
             fn_el
         };
-        let limit = c.mu * fref;
+        let limit = mu * fref;
         if fs.abs() > limit {
             fs = limit.copysign(fs);
             fsd = 0.0;
@@ -119,10 +118,9 @@ pub fn linear_slip_disks(
     c.fs = fs;
     let ft = fs + fsd;
     let f = [fn_tot * n[0] + ft * t[0], fn_tot * n[1] + ft * t[1]];
-    c.f = f;
     let ai = [cp[0] - ki.x[0], cp[1] - ki.x[1]];
     let aj = [cp[0] - kj.x[0], cp[1] - kj.x[1]];
-    c.tq = [-cross(ai, f), cross(aj, f)];
+    [f[0], f[1], -cross(ai, f), cross(aj, f)]
 }
 
 /// Closest point of segment (p0, p1) to x, and its parameter s in [0, 1].
@@ -281,19 +279,17 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    const PROPS: [f64; 3] = [1e6, 5e5, 0.5];
+
     fn contact() -> DiskContact {
         DiskContact {
             i: 0,
             j: 1,
             bond: NONE,
-            kn: 1e6,
-            ks: 5e5,
-            mu: 0.5,
+            prop: 0,
             cn: 0.0,
             cs: 0.0,
             fs: 0.0,
-            f: [0.0; 2],
-            tq: [0.0; 2],
         }
     }
 
@@ -310,10 +306,12 @@ mod tests {
             v: [0.0; 2],
             w: 0.0,
         };
-        linear_slip_disks(&mut c, k0.x, 0.01, &k0, k1.x, 0.01, &k1, 1e-6, false, None);
-        assert_relative_eq!(c.f[0], 1e6 * 0.001, max_relative = 1e-12);
-        assert_eq!(c.f[1], 0.0);
-        assert_eq!(c.tq, [0.0, 0.0]);
+        let f = linear_slip_disks(
+            &mut c, &PROPS, k0.x, 0.01, &k0, k1.x, 0.01, &k1, 1e-6, false, None,
+        );
+        assert_relative_eq!(f[0], 1e6 * 0.001, max_relative = 1e-12);
+        assert_eq!(f[1], 0.0);
+        assert_eq!([f[2], f[3]], [0.0, 0.0]);
     }
 
     #[test]
@@ -329,7 +327,9 @@ mod tests {
             v: [0.0, 100.0],
             w: 0.0,
         };
-        linear_slip_disks(&mut c, k0.x, 0.01, &k0, k1.x, 0.01, &k1, 1e-3, false, None);
+        linear_slip_disks(
+            &mut c, &PROPS, k0.x, 0.01, &k0, k1.x, 0.01, &k1, 1e-3, false, None,
+        );
         assert_relative_eq!(c.fs.abs(), 0.5 * 1e3, max_relative = 1e-12);
         assert!(c.fs < 0.0, "shear force opposes sliding");
     }

@@ -55,8 +55,8 @@ impl Circle {
     /// Average stress [sxx, syy, sxy] (Pa, compression positive).
     pub fn stress(&self, w: &DemWorld) -> [f64; 3] {
         let mut s = [0.0; 3];
-        for c in &w.contacts.disk {
-            if c.f == [0.0; 2] {
+        for (c, f) in w.contacts.disk.iter().zip(&w.contacts.force) {
+            if f[0] == 0.0 && f[1] == 0.0 {
                 continue;
             }
             let (pi, pj) = (w.disks.pos[c.i as usize], w.disks.pos[c.j as usize]);
@@ -69,9 +69,9 @@ impl Circle {
             {
                 continue;
             }
-            s[0] += c.f[0] * l[0];
-            s[1] += c.f[1] * l[1];
-            s[2] += 0.5 * (c.f[0] * l[1] + c.f[1] * l[0]);
+            s[0] += f[0] * l[0];
+            s[1] += f[1] * l[1];
+            s[2] += 0.5 * (f[0] * l[1] + f[1] * l[0]);
         }
         let v = std::f64::consts::PI * self.radius * self.radius * self.thickness;
         [s[0] / v, s[1] / v, s[2] / v]

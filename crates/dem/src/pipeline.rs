@@ -52,6 +52,11 @@ impl Stage {
     }
 }
 
+/// Disk contacts are split into this many fixed index ranges; each range sums its forces
+/// per body in contact order, and bodies add the ranges in order. The number does not
+/// depend on the thread count, so neither do the results (bit for bit).
+pub const CHUNKS: usize = 8;
+
 /// Accumulated wall-clock seconds per stage.
 #[derive(Debug, Clone, Default)]
 pub struct Timers {
@@ -126,8 +131,10 @@ pub struct DemPipeline {
     ref_wall: Vec<[[f64; 2]; 2]>,
     max_disp: f64,
     // per-body gather lists: (contact index << 1 | side)
-    dd_start: Vec<u32>,
-    dd_list: Vec<u32>,
+    // per chunk of disk contacts: force and torque sums per body ([fx, fy, tq], CHUNKS
+    // blocks of n_bodies) and the body range the chunk touches
+    acc: Vec<[f64; 3]>,
+    chunk_range: Vec<(usize, usize)>,
     dw_start: Vec<u32>,
     dw_list: Vec<u32>,
     bd_start: Vec<u32>,
@@ -136,6 +143,20 @@ pub struct DemPipeline {
     cells: Vec<u32>,
     cell_start: Vec<u32>,
     scratch_pairs: Vec<DiskContact>,
+    kin: Vec<DiskKin>,
+    inv_mass: Vec<[f64; 2]>,
+}
+
+/// What a contact needs of one disk, packed in one cache line: its centre and radius and
+/// its body's centre, velocity and spin. Filled by the geometry stage.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct DiskKin {
+    x: [f64; 2],
+    r: f64,
+    w: f64,
+    bx: [f64; 2],
+    v: [f64; 2],
 }
 
 impl DemPipeline {
@@ -167,55 +188,103 @@ impl DemPipeline {
         }
         t0 = self.timers.add(Stage::BroadPhase, t0);
 
-        // geometry: disk positions were placed at the end of the previous integrate; nothing
-        // else to prepare (the contact kernels compute their own geometry).
+        // geometry: disk positions were placed at the end of the previous integrate; pack what
+        // the contact kernels read of each disk and its body into one cache line per disk.
+        {
+            let d = &world.disks;
+            let b = &world.bodies;
+            self.kin.resize(d.len(), DiskKin::default());
+            self.kin
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(4 * params.min_chunk)
+                .for_each(|(k, q)| {
+                    let bi = d.body[k] as usize;
+                    *q = DiskKin {
+                        x: d.pos[k],
+                        r: d.radius[k],
+                        w: b.omega[bi],
+                        bx: b.pos[bi],
+                        v: b.vel[bi],
+                    };
+                });
+        }
         t0 = self.timers.add(Stage::Geometry, t0);
 
         // laws
         let dt = params.dt;
         let total = params.coulomb_on_total;
         {
-            let disks = &world.disks;
-            let bodies = &world.bodies;
             let bonds = &world.bonds;
+            let pk = &self.kin;
             let kin = |d: usize| {
-                let b = disks.body[d] as usize;
+                let q = &pk[d];
                 Kin {
-                    x: bodies.pos[b],
-                    v: bodies.vel[b],
-                    w: bodies.omega[b],
+                    x: q.bx,
+                    v: q.v,
+                    w: q.w,
                 }
             };
+            let props = &world.contacts.props;
+            world
+                .contacts
+                .force
+                .resize(world.contacts.disk.len(), [0.0; 4]);
+            let nc = world.contacts.disk.len();
+            let nb = world.bodies.len();
+            let clen = nc.div_ceil(CHUNKS).max(1);
+            self.acc.resize(CHUNKS * nb.max(1), [0.0; 3]);
+            let body = &world.disks.body;
+            let ranges = &self.chunk_range;
             world
                 .contacts
                 .disk
-                .par_iter_mut()
-                .with_min_len(params.min_chunk)
-                .for_each(|c| {
-                    let (i, j) = (c.i as usize, c.j as usize);
-                    let strength = if law::is_bonded(c) {
-                        match bonds.kind[c.bond as usize] {
-                            BondKind::Contact {
-                                normal_strength,
-                                shear_strength,
-                            } => Some((normal_strength, shear_strength)),
-                            BondKind::Parallel(_) => None,
+                .par_chunks_mut(clen)
+                .zip(world.contacts.force.par_chunks_mut(clen))
+                .zip(self.acc.par_chunks_mut(nb.max(1)))
+                .enumerate()
+                .for_each(|(ci, ((cs, fs), acc))| {
+                    let (lo, hi) = ranges[ci];
+                    acc[lo..hi].fill([0.0; 3]);
+                    for (c, out) in cs.iter_mut().zip(fs.iter_mut()) {
+                        let (i, j) = (c.i as usize, c.j as usize);
+                        let strength = if law::is_bonded(c) {
+                            match bonds.kind[c.bond as usize] {
+                                BondKind::Contact {
+                                    normal_strength,
+                                    shear_strength,
+                                } => Some((normal_strength, shear_strength)),
+                                BondKind::Parallel(_) => None,
+                            }
+                        } else {
+                            None
+                        };
+                        let r = law::linear_slip_disks(
+                            c,
+                            &props[c.prop as usize],
+                            pk[i].x,
+                            pk[i].r,
+                            &kin(i),
+                            pk[j].x,
+                            pk[j].r,
+                            &kin(j),
+                            dt,
+                            total,
+                            strength,
+                        );
+                        *out = r;
+                        if r[0] != 0.0 || r[1] != 0.0 || r[2] != 0.0 || r[3] != 0.0 {
+                            let (bi, bj) = (body[i] as usize, body[j] as usize);
+                            let a = &mut acc[bi];
+                            a[0] -= r[0];
+                            a[1] -= r[1];
+                            a[2] += r[2];
+                            let a = &mut acc[bj];
+                            a[0] += r[0];
+                            a[1] += r[1];
+                            a[2] += r[3];
                         }
-                    } else {
-                        None
-                    };
-                    law::linear_slip_disks(
-                        c,
-                        disks.pos[i],
-                        disks.radius[i],
-                        &kin(i),
-                        disks.pos[j],
-                        disks.radius[j],
-                        &kin(j),
-                        dt,
-                        total,
-                        strength,
-                    );
+                    }
                 });
             let walls = &world.walls;
             world
@@ -230,8 +299,8 @@ impl DemPipeline {
                         c,
                         walls.ends[w],
                         walls.end_vel[w],
-                        disks.pos[d],
-                        disks.radius[d],
+                        pk[d].x,
+                        pk[d].r,
                         &kin(d),
                         dt,
                         total,
@@ -335,16 +404,18 @@ impl DemPipeline {
         let dt = params.dt;
         let g = params.gravity;
         let alpha = params.local_damping;
-        let dd = &world.contacts.disk;
+        let acc = &self.acc;
+        let ranges = &self.chunk_range;
+        let nb = world.bodies.len();
         let dw = &world.contacts.wall;
+        let inv_mass = &self.inv_mass;
+        let inv_dt = 1.0 / dt;
         let bs = &world.bonds.state;
-        let (dd_start, dd_list) = (&self.dd_start, &self.dd_list);
         let (dw_start, dw_list) = (&self.dw_start, &self.dw_list);
         let (bd_start, bd_list) = (&self.bd_start, &self.bd_list);
         let loads = &self.loads;
         let b = &mut world.bodies;
         let mass = &b.mass;
-        let inertia = &b.inertia;
         let motion = &b.motion;
         b.pos
             .par_iter_mut()
@@ -361,16 +432,12 @@ impl DemPipeline {
                     let m = mass[k];
                     let mut f = [loads[k][0] + m * g[0], loads[k][1] + m * g[1]];
                     let mut tq = 0.0;
-                    for &e in &dd_list[dd_start[k] as usize..dd_start[k + 1] as usize] {
-                        let c = &dd[(e >> 1) as usize];
-                        if e & 1 == 1 {
-                            f[0] += c.f[0];
-                            f[1] += c.f[1];
-                            tq += c.tq[1];
-                        } else {
-                            f[0] -= c.f[0];
-                            f[1] -= c.f[1];
-                            tq += c.tq[0];
+                    for (ci, &(lo, hi)) in ranges.iter().enumerate() {
+                        if k >= lo && k < hi {
+                            let a = &acc[ci * nb + k];
+                            f[0] += a[0];
+                            f[1] += a[1];
+                            tq += a[2];
                         }
                     }
                     for &e in &dw_list[dw_start[k] as usize..dw_start[k + 1] as usize] {
@@ -403,21 +470,29 @@ impl DemPipeline {
                         }
                         tq -= alpha * tq.abs() * omega.signum() * (*omega != 0.0) as u8 as f64;
                     }
+                    // locals, one store each (element-wise stores followed by a vector
+                    // load stall the store forwarding)
+                    let im = inv_mass[k];
+                    let mut v = v_old;
+                    let mut p = *pos;
                     for a in 0..2 {
-                        if mo.fix[a] {
-                            vel[a] = mo.velocity[a];
+                        v[a] = if mo.fix[a] {
+                            mo.velocity[a]
                         } else {
-                            vel[a] += dt * f[a] / m;
-                        }
-                        pos[a] += dt * vel[a];
+                            v[a] + dt * f[a] * im[0]
+                        };
+                        p[a] += dt * v[a];
                     }
-                    if mo.fix[2] {
-                        *omega = mo.omega;
+                    let w = if mo.fix[2] {
+                        mo.omega
                     } else {
-                        *omega += dt * tq / inertia[k];
-                    }
-                    *angle += dt * *omega;
-                    *accel = [(vel[0] - v_old[0]) / dt, (vel[1] - v_old[1]) / dt];
+                        *omega + dt * tq * im[1]
+                    };
+                    *vel = v;
+                    *pos = p;
+                    *omega = w;
+                    *angle += dt * w;
+                    *accel = [(v[0] - v_old[0]) * inv_dt, (v[1] - v_old[1]) * inv_dt];
                 },
             );
         // walls
@@ -534,14 +609,10 @@ impl DemPipeline {
                 i,
                 j,
                 bond: NONE,
-                kn: 0.0,
-                ks: 0.0,
-                mu: 0.0,
+                prop: 0,
                 cn: 0.0,
                 cs: 0.0,
                 fs: 0.0,
-                f: [0.0; 2],
-                tq: [0.0; 2],
             };
             for cy in 0..ny {
                 for cx in 0..nx {
@@ -601,9 +672,30 @@ impl DemPipeline {
             .collect();
         cbonds.sort_unstable();
         // properties and history merge (both lists sorted by key)
+        // contact properties per material pair: two materials combine like two PFC balls of
+        // stiffness 2k in series, k = 2 k1 k2 / (k1 + k2); friction is the smaller one
+        let mats = &world.materials;
+        let nm = mats.len();
+        let comb = |x: f64, y: f64| {
+            if x + y > 0.0 {
+                2.0 * x * y / (x + y)
+            } else {
+                0.0
+            }
+        };
+        world.contacts.props.clear();
+        for ma in mats {
+            for mb in mats {
+                world.contacts.props.push([
+                    comb(ma.kn, mb.kn),
+                    comb(ma.ks, mb.ks),
+                    ma.friction.min(mb.friction),
+                ]);
+            }
+        }
+        let props = &world.contacts.props;
         let old = &world.contacts.disk;
         let mut oi = 0;
-        let mats = &world.materials;
         let bodies = &world.bodies;
         let m_eff_of = |bi: usize, bj: usize| {
             let inv = |b: usize| {
@@ -635,28 +727,15 @@ impl DemPipeline {
             }
             let (i, j) = (c.i as usize, c.j as usize);
             let (ma, mb) = (&mats[d.material[i] as usize], &mats[d.material[j] as usize]);
-            let comb = |x: f64, y: f64| {
-                if x + y > 0.0 {
-                    2.0 * x * y / (x + y)
-                } else {
-                    0.0
-                }
-            };
-            c.kn = comb(ma.kn, mb.kn);
-            c.ks = comb(ma.ks, mb.ks);
-            c.mu = ma.friction.min(mb.friction);
+            c.prop = d.material[i] as u32 * nm as u32 + d.material[j] as u32;
+            let [kn, ks, _] = props[c.prop as usize];
             let me = m_eff_of(d.body[i] as usize, d.body[j] as usize);
             let gamma = ma.gamma_n.max(mb.gamma_n);
-            c.cn = law::dashpot(
-                me,
-                c.kn,
-                0.5 * (ma.damping_normal + mb.damping_normal),
-                gamma,
-            );
+            c.cn = law::dashpot(me, kn, 0.5 * (ma.damping_normal + mb.damping_normal), gamma);
             c.cs = if gamma > 0.0 {
                 0.0
             } else {
-                law::dashpot(me, c.ks, 0.5 * (ma.damping_shear + mb.damping_shear), 0.0)
+                law::dashpot(me, ks, 0.5 * (ma.damping_shear + mb.damping_shear), 0.0)
             };
             if let Ok(p) = cbonds.binary_search_by_key(&key, |x| x.0) {
                 c.bond = cbonds[p].1;
@@ -710,17 +789,23 @@ impl DemPipeline {
         // gather lists per body
         let nb = world.bodies.len();
         let body_of = |disk: u32| d.body[disk as usize] as usize;
-        build_csr(
-            nb,
-            world.contacts.disk.iter().enumerate().flat_map(|(k, c)| {
-                [
-                    (body_of(c.i), (k as u32) << 1),
-                    (body_of(c.j), ((k as u32) << 1) | 1),
-                ]
-            }),
-            &mut self.dd_start,
-            &mut self.dd_list,
-        );
+        let nc = world.contacts.disk.len();
+        let clen = nc.div_ceil(CHUNKS).max(1);
+        self.chunk_range.clear();
+        for ci in 0..CHUNKS {
+            let part = &world.contacts.disk[(ci * clen).min(nc)..((ci + 1) * clen).min(nc)];
+            let mut lo = usize::MAX;
+            let mut hi = 0;
+            for c in part {
+                for disk in [c.i, c.j] {
+                    let b = body_of(disk);
+                    lo = lo.min(b);
+                    hi = hi.max(b + 1);
+                }
+            }
+            self.chunk_range
+                .push(if lo < hi { (lo, hi) } else { (0, 0) });
+        }
         build_csr(
             nb,
             world
@@ -749,6 +834,9 @@ impl DemPipeline {
             &mut self.bd_start,
             &mut self.bd_list,
         );
+        self.inv_mass.clear();
+        self.inv_mass
+            .extend((0..nb).map(|k| [1.0 / world.bodies.mass[k], 1.0 / world.bodies.inertia[k]]));
         self.ref_disk.clear();
         self.ref_disk.extend_from_slice(&d.pos);
         self.ref_wall.clear();
@@ -821,8 +909,9 @@ pub fn stable_dt(world: &DemWorld, skin: f64) -> f64 {
     for c in &w.contacts.disk {
         for disk in [c.i as usize, c.j as usize] {
             let bi = d.body[disk] as usize;
-            kt[bi] += c.kn.max(c.ks);
-            kr[bi] += c.ks * lever(disk).powi(2);
+            let [kn, ks, _] = w.contacts.props[c.prop as usize];
+            kt[bi] += kn.max(ks);
+            kr[bi] += ks * lever(disk).powi(2);
         }
     }
     for c in &w.contacts.wall {

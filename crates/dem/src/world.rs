@@ -299,7 +299,9 @@ impl Walls {
 }
 
 /// A disk-disk contact candidate of the Verlet list (touching or within the skin), with
-/// its properties (made when the pair appears) and its history (the shear force).
+/// its properties (made when the pair appears) and its history (the shear force). Kept at
+/// 40 bytes: the contact loop streams through these every step. Stiffnesses and friction
+/// live in the small table [`Contacts::props`]; the forces in [`Contacts::force`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiskContact {
     /// Disk indices, i < j.
@@ -308,23 +310,15 @@ pub struct DiskContact {
     pub j: u32,
     /// Contact bond index or [`NONE`].
     pub bond: u32,
-    /// Normal and shear stiffness (N/m).
-    pub kn: f64,
-    /// Shear stiffness (N/m).
-    pub ks: f64,
-    /// Friction coefficient.
-    pub mu: f64,
-    /// Normal and shear dashpot coefficients (N s/m).
+    /// Row of [`Contacts::props`] (kn, ks, mu of the material pair).
+    pub prop: u32,
+    /// Normal dashpot coefficient (N s/m), from the pair's effective mass.
     pub cn: f64,
     /// Shear dashpot coefficient (N s/m).
     pub cs: f64,
     /// Shear spring force along t = (-n_y, n_x) (N): the history, rotated with the contact
     /// plane by construction in 2D.
     pub fs: f64,
-    /// Force on disk j (N); disk i gets the opposite. Zero when not touching.
-    pub f: [f64; 2],
-    /// Torques on the bodies of i and j (N m).
-    pub tq: [f64; 2],
 }
 
 /// A disk-wall contact candidate.
@@ -359,6 +353,11 @@ pub struct WallContact {
 pub struct Contacts {
     /// Disk-disk candidates, sorted by (i, j).
     pub disk: Vec<DiskContact>,
+    /// Per candidate of `disk`: force on j (x, y) and the torques on the bodies of i and j
+    /// of the last step; zero when not touching.
+    pub force: Vec<[f64; 4]>,
+    /// Contact properties per material pair (a * n_materials + b): kn, ks (N/m), mu.
+    pub props: Vec<[f64; 3]>,
     /// Disk-wall candidates, sorted by (disk, wall).
     pub wall: Vec<WallContact>,
 }
@@ -537,7 +536,11 @@ impl DemWorld {
                 return Err(DemError::Build(format!("disk {k} has a non-finite centre")));
             }
         }
-        let (m, cen, inertia) = mass_properties(disks, material.density, t);
+        let (m, mut cen, inertia) = mass_properties(disks, material.density, t);
+        if disks.len() == 1 {
+            // exactly the disk centre (m c / m can round), so lone disks skip the rotation
+            cen = disks[0].0;
+        }
         let b = self.bodies.len() as u32;
         let first = self.disks.len() as u32;
         for &(c, r) in disks {

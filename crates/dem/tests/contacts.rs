@@ -31,21 +31,29 @@ fn forces_equal_and_opposite_and_moments_balance() {
             i: 0,
             j: 1,
             bond: NONE,
-            kn: 3e8,
-            ks: 3e8,
-            mu: 0.7,
+            prop: 0,
             cn: 100.0,
             cs: 50.0,
             fs: 1e3 * rnd(),
-            f: [0.0; 2],
-            tq: [0.0; 2],
         };
-        linear_slip_disks(&mut c, xi, ri, &ki, xj, rj, &kj, 1e-6, false, None);
+        let f = linear_slip_disks(
+            &mut c,
+            &[3e8, 3e8, 0.7],
+            xi,
+            ri,
+            &ki,
+            xj,
+            rj,
+            &kj,
+            1e-6,
+            false,
+            None,
+        );
         // both torques come from one force at one point: tq_i + tq_j = (x_i - x_j) x f_j
-        let m_pair = (xi[0] - xj[0]) * c.f[1] - (xi[1] - xj[1]) * c.f[0];
-        let sum = c.tq[0] + c.tq[1];
+        let m_pair = (xi[0] - xj[0]) * f[1] - (xi[1] - xj[1]) * f[0];
+        let sum = f[2] + f[3];
         assert!(
-            (sum - m_pair).abs() <= 1e-9 * (c.f[0].abs() + c.f[1].abs()) * d,
+            (sum - m_pair).abs() <= 1e-9 * (f[0].abs() + f[1].abs()) * d,
             "moments {sum} vs {m_pair}"
         );
         // shear force within the Coulomb cone of the elastic normal force
