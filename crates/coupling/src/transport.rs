@@ -4,7 +4,7 @@
 
 use crate::TransportError;
 use proto::{encode, Decoder, Message};
-use std::net::{IpAddr, SocketAddr};
+use std::net::SocketAddr;
 use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -91,8 +91,6 @@ pub struct TcpOptions {
     /// How long the client retries connecting (the server may still be starting) and the
     /// server waits for a client that presents the token.
     pub connect_timeout: Duration,
-    /// Payload cap after the handshake.
-    pub max_payload: u32,
     /// Allow binding a non-loopback address (DESIGN.md: loopback unless told otherwise).
     pub allow_remote: bool,
 }
@@ -102,7 +100,6 @@ impl Default for TcpOptions {
         TcpOptions {
             timeout: DEFAULT_TIMEOUT,
             connect_timeout: DEFAULT_TIMEOUT,
-            max_payload: proto::DEFAULT_MAX_PAYLOAD,
             allow_remote: false,
         }
     }
@@ -166,8 +163,9 @@ pub struct TcpTransport {
     rt: Arc<tokio::runtime::Runtime>,
     stream: tokio::net::TcpStream,
     timeout: Duration,
+    /// Payload cap: the participant lowers it before the handshake and sets
+    /// `SideConfig::max_payload` after it.
     decoder: Decoder,
-    max_payload: u32,
     wbuf: Vec<u8>,
     rbuf: Vec<u8>,
 }
@@ -183,8 +181,7 @@ impl TcpTransport {
             rt,
             stream,
             timeout: opts.timeout,
-            decoder: Decoder::new(opts.max_payload),
-            max_payload: opts.max_payload,
+            decoder: Decoder::default(),
             wbuf: Vec::with_capacity(1 << 14),
             rbuf: Vec::with_capacity(1 << 14),
         })
@@ -205,8 +202,7 @@ impl TcpTransport {
                 let left = deadline.saturating_duration_since(Instant::now());
                 match tokio::time::timeout(left, tokio::net::TcpStream::connect(addr)).await {
                     Ok(Ok(s)) => return Ok(s),
-                    Ok(Err(e)) if Instant::now() + Duration::from_millis(50) < deadline => {
-                        let _ = e;
+                    Ok(Err(_)) if Instant::now() + Duration::from_millis(50) < deadline => {
                         tokio::time::sleep(Duration::from_millis(50)).await;
                     }
                     Ok(Err(e)) => {
@@ -222,13 +218,9 @@ impl TcpTransport {
         TcpTransport::new(rt, stream, opts)
     }
 
-    pub fn peer_ip(&self) -> Option<IpAddr> {
-        self.stream.peer_addr().ok().map(|a| a.ip())
-    }
-
-    /// The payload cap given in the options (restored by the participant after the handshake).
-    pub fn configured_max_payload(&self) -> u32 {
-        self.max_payload
+    /// The peer's address (for logs).
+    pub fn peer_addr(&self) -> Option<SocketAddr> {
+        self.stream.peer_addr().ok()
     }
 }
 
