@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # scripts/verify.sh SUITE [ARGS...]: runs a verification suite and writes target/verify/SUITE.json
-# (format in DESIGN.md). SUITE is one of: fdm, dem, vtdm, all.
+# (format in DESIGN.md). SUITE is one of: fdm, dem, vtdm, ballast, all.
 # Exit status is non-zero when any case is outside its tolerance.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,12 +13,13 @@ run_suite() {
     fdm)  cargo run --release -q -p fdm-server -- verify --out target/verify/fdm.json "${@:2}" ;;
     dem)  cargo run --release -q -p dem-server -- verify --out target/verify/dem.json "${@:2}" ;;
     vtdm) cargo run --release -q -p vtdm -- verify --out target/verify/vtdm.json "${@:2}" ;;
-    *) echo "unknown suite '$1' (known: fdm, dem, vtdm, all)" >&2; exit 2 ;;
+    ballast) cargo run --release -q -p ballast --example verify -- --out target/verify/ballast.json "${@:2}" ;;
+    *) echo "unknown suite '$1' (known: fdm, dem, vtdm, ballast, all)" >&2; exit 2 ;;
   esac
 }
 if [ "$suite" = all ]; then
   status=0
-  for s in fdm dem vtdm; do run_suite "$s" "$@" || status=1; done
+  for s in fdm dem vtdm ballast; do run_suite "$s" "$@" || status=1; done
   exit $status
 fi
 run_suite "$suite" "$@"
