@@ -252,10 +252,12 @@ fn client_killed_mid_run_names_the_step() {
 
 #[test]
 fn silent_client_times_out_naming_the_step() {
-    let (r, _t, el) = with_server(opts(400), 100, |addr| {
-        let t = raw_client_steps(addr, 3);
-        std::thread::sleep(Duration::from_millis(1_500));
-        t
+    let (r, told, el) = with_server(opts(400), 100, |addr| {
+        // answer 3 steps, then read StepState 3 and stay silent: the next frame we get is
+        // the server's Abort after its 0.4 s timeout (our own timeout is 5 s)
+        let mut t = raw_client_steps(addr, 3);
+        assert!(matches!(t.recv().unwrap(), Message::StepState(_)));
+        t.recv()
     });
     let e = r.unwrap_err();
     assert_eq!(e.step(), Some(3));
@@ -263,7 +265,11 @@ fn silent_client_times_out_naming_the_step() {
         e.to_string().contains("no frame from the peer within"),
         "{e}"
     );
-    assert!(el < Duration::from_millis(1_400), "took {el:?}");
+    match told {
+        Ok(Message::Abort { step: 3, reason }) => assert!(reason.contains("no frame"), "{reason}"),
+        other => panic!("the silent client got {other:?}"),
+    }
+    assert!(el < Duration::from_secs(3), "took {el:?}");
 }
 
 #[test]
@@ -502,7 +508,12 @@ fn fdm_nan_state_is_not_sent() {
 /// server takes the next connection.
 #[test]
 fn silent_stranger_does_not_block_the_run() {
-    let (r, (), _) = with_server(opts(500), 20, |addr| {
+    let o = TcpOptions {
+        timeout: Duration::from_millis(500),
+        connect_timeout: Duration::from_secs(5),
+        ..TcpOptions::default()
+    };
+    let (r, (), _) = with_server(o, 20, |addr| {
         let s = std::net::TcpStream::connect(addr).unwrap();
         let (_, cd) = cfgs(DT);
         let (_, mut block) = damped(DT);
