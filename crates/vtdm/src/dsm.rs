@@ -66,6 +66,52 @@ pub fn beam_on_springs(ei: f64, k: f64, s: f64, p: f64, bays: usize) -> DsmResul
     }
 }
 
+/// General form: a free-free beam through the given supports `(x, k)` with point loads
+/// `(x, P)` (downward positive); nodes at every support and load position, Hermite elements
+/// between them (exact for nodal loads). Returns the deflection at each load.
+pub fn beam_on_springs_general(ei: f64, supports: &[(f64, f64)], loads: &[(f64, f64)]) -> Vec<f64> {
+    let mut xs: Vec<f64> = supports.iter().chain(loads).map(|p| p.0).collect();
+    xs.sort_by(|a, b| a.total_cmp(b));
+    xs.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let nn = xs.len();
+    let nd = 2 * nn;
+    let node = |x: f64| {
+        xs.iter()
+            .position(|&y| (y - x).abs() < 1e-9)
+            .expect("every support and load is a node")
+    };
+    let mut kg = DMatrix::<f64>::zeros(nd, nd);
+    for e in 0..nn - 1 {
+        let l = xs[e + 1] - xs[e];
+        let f = ei / l.powi(3);
+        let ke = [
+            [12.0, 6.0 * l, -12.0, 6.0 * l],
+            [6.0 * l, 4.0 * l * l, -6.0 * l, 2.0 * l * l],
+            [-12.0, -6.0 * l, 12.0, -6.0 * l],
+            [6.0 * l, 2.0 * l * l, -6.0 * l, 4.0 * l * l],
+        ];
+        let dofs = [2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3];
+        for a in 0..4 {
+            for b in 0..4 {
+                kg[(dofs[a], dofs[b])] += f * ke[a][b];
+            }
+        }
+    }
+    for &(x, k) in supports {
+        let i = node(x);
+        kg[(2 * i, 2 * i)] += k;
+    }
+    let mut rhs = DVector::<f64>::zeros(nd);
+    for &(x, p) in loads {
+        rhs[2 * node(x)] += p;
+    }
+    let u = kg
+        .lu()
+        .solve(&rhs)
+        .expect("supported beam is positive definite");
+    loads.iter().map(|&(x, _)| u[2 * node(x)]).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,6 +124,15 @@ mod tests {
         assert_relative_eq!(r.centre_share, 0.48773, max_relative = 2e-4);
         assert_relative_eq!(r.deflection, 4.0644e-4, max_relative = 2e-4);
         assert_relative_eq!(r.moment, 12566.0, max_relative = 2e-4);
+    }
+
+    #[test]
+    fn general_form_matches_the_uniform_one() {
+        let ei = 2.14e11 * 3.217e-5;
+        let sup: Vec<(f64, f64)> = (0..201).map(|i| (i as f64 * 0.6, 1.2e8)).collect();
+        let w = beam_on_springs_general(ei, &sup, &[(60.0, 1e5)]);
+        let r = beam_on_springs(ei, 1.2e8, 0.6, 1e5, 100);
+        assert_relative_eq!(w[0], r.deflection, max_relative = 1e-9);
     }
 
     /// Sanity: a very stiff beam spreads the load evenly; a soft one puts it on one spring.

@@ -243,6 +243,43 @@ pub fn run_all() -> Result<Report> {
             &src("moment", d.moment),
         ));
     }
+    // static_rail_deflection_series_support: the model's static state (four wheel loads, shear
+    // coupling off so each support is pad, ballast and subgrade in series) against the
+    // direct-stiffness beam on discrete springs of the series stiffness
+    {
+        let mut sc = paper.clone();
+        sc.irregularity = Default::default();
+        sc.track.shear_coupling = false;
+        let (m, _) = sc.build()?;
+        let x = m.static_state()?;
+        let xw = m.wheel_positions(0.0);
+        let q = &x[..m.n_modes];
+        let s = &m.sleepers;
+        let sup: Vec<(f64, f64)> = (0..m.n_sleepers())
+            .map(|i| {
+                let k = 1.0 / (1.0 / s.pad_k[i] + 1.0 / s.ballast_k[i] + 1.0 / s.subgrade_k[i]);
+                (s.x[i], k)
+            })
+            .collect();
+        let loads: Vec<(f64, f64)> = xw.iter().map(|&xj| (xj, w_ref)).collect();
+        let ei = m.track.rail_youngs_modulus * m.track.rail_inertia;
+        let dsm = crate::dsm::beam_on_springs_general(ei, &sup, &loads);
+        let model_mean = xw.iter().map(|&xj| m.rail_displacement(xj, q)).sum::<f64>() / 4.0;
+        let dsm_mean = dsm.iter().sum::<f64>() / 4.0;
+        rep.push(Case::relative(
+            "static_rail_deflection_series_support",
+            model_mean,
+            dsm_mean,
+            0.01,
+            "m",
+            &format!(
+                "independent direct-stiffness beam on {} springs of the series pad-ballast-subgrade \
+                 stiffness ({:.4e} N/m), four static wheel loads; mean rail deflection under the wheels",
+                m.n_sleepers(),
+                sup[0].1
+            ),
+        ));
+    }
     // zhai_vs_newmark_peak_force: the paper's case, 0.3 s, dt = 1e-5 s with both integrators
     {
         let mut sc = short_variant(&paper, 0.3);

@@ -14,6 +14,7 @@ fn verification_suite_passes_with_the_issue_tolerances() {
         ("pad_only_centre_share", 0.02),
         ("pad_only_deflection", 0.02),
         ("pad_only_moment", 0.02),
+        ("static_rail_deflection_series_support", 0.01),
         ("zhai_vs_newmark_peak_force", 0.01),
         ("mode_count_convergence", 0.01),
         ("paper_case_mean_force", 0.02),
