@@ -12,6 +12,7 @@ use coupling::*;
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 fn standins() -> PathBuf {
@@ -58,6 +59,77 @@ fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("coupling-standins-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
+}
+
+/// Counts completed steps of a side in an atomic, so a test can act mid-run.
+struct Counting<'a, S> {
+    inner: S,
+    steps: &'a AtomicU64,
+}
+
+impl<S: FdmSide> FdmSide for Counting<'_, S> {
+    fn interface(&self) -> proto::InterfaceDescription {
+        self.inner.interface()
+    }
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    fn state(&self) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        self.inner.state()
+    }
+    fn apply_forces(&mut self, f: &[[f64; 2]]) {
+        self.inner.apply_forces(f)
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        self.steps.fetch_add(1, Ordering::SeqCst);
+        self.inner.advance()
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        FdmSide::checkpoint(&mut self.inner, tag)
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        FdmSide::restore(&mut self.inner, tag)
+    }
+}
+
+impl<S: DemSide> DemSide for Counting<'_, S> {
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn set_up_interface(&mut self, d: &proto::InterfaceDescription) -> Result<(), SideError> {
+        self.inner.set_up_interface(d)
+    }
+    fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
+        self.inner.set_interface(c, v)
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        self.steps.fetch_add(1, Ordering::SeqCst);
+        self.inner.advance()
+    }
+    fn interface_contacts(&self) -> Vec<SegmentContact> {
+        self.inner.interface_contacts()
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        DemSide::checkpoint(&mut self.inner, tag)
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        DemSide::restore(&mut self.inner, tag)
+    }
+}
+
+/// Waits (at most 20 s) until `c` reaches `n`.
+fn wait_for(c: &AtomicU64, n: u64) {
+    let t0 = std::time::Instant::now();
+    while c.load(Ordering::SeqCst) < n {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 struct PyResult {
@@ -313,15 +385,20 @@ fn python_client_with_wrong_dt_is_refused() {
     assert!(err.contains("time step mismatch"), "{err}");
 }
 
-/// A peer process killed mid-run (SIGKILL of the Python server): our DEM client stops within
-/// its timeout with an error that names the step and says the peer is gone.
+/// A peer process killed mid-run (SIGKILL of the Python server, 200 steps in): our DEM client
+/// stops within its timeout with an error that names the step and says the peer is gone.
 #[test]
 fn killed_python_server_is_reported_with_the_step() {
     if !have_python() {
         return;
     }
     let dt = 2e-5;
-    let (bed_ref, mut block) = damped(dt);
+    let (bed_ref, block) = damped(dt);
+    let steps = AtomicU64::new(0);
+    let mut block = Counting {
+        inner: block,
+        steps: &steps,
+    };
     let out = tmp("winkler-killed.txt");
     let (mut guard, port) = spawn_winkler(&bed_ref, 10_000_000, &out);
     let (_, cd) = cfgs(dt);
@@ -329,7 +406,7 @@ fn killed_python_server_is_reported_with_the_step() {
     let t0 = std::time::Instant::now();
     let e = std::thread::scope(|s| {
         let h = s.spawn(|| connect_and_run_dem(addr, &opts(), &mut block, &cd));
-        std::thread::sleep(Duration::from_millis(500));
+        wait_for(&steps, 200);
         guard.0.as_mut().unwrap().kill().unwrap();
         h.join().unwrap()
     })
@@ -365,11 +442,16 @@ fn killed_python_client_is_reported_with_the_step() {
         .spawn()
         .unwrap();
     let mut guard = Guard(Some(child));
-    let (mut bed, _) = damped(dt);
+    let (bed, _) = damped(dt);
+    let steps = AtomicU64::new(0);
+    let mut bed = Counting {
+        inner: bed,
+        steps: &steps,
+    };
     let (cf, _) = cfgs(dt);
     let e = std::thread::scope(|s| {
         let h = s.spawn(|| serve_fdm_tcp(&server, &mut bed, &cf, &sched(10_000_000)));
-        std::thread::sleep(Duration::from_millis(800));
+        wait_for(&steps, 200);
         guard.0.as_mut().unwrap().kill().unwrap();
         h.join().unwrap()
     })
