@@ -55,9 +55,19 @@ enum Cmd {
         /// Scenario of the block (default scenarios/fdm/paper-block.toml).
         #[arg(long, default_value = "scenarios/fdm/paper-block.toml")]
         scenario: PathBuf,
+        /// Thread counts to measure.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Pipelines to measure: staged, fused.
+        #[arg(long, value_delimiter = ',', default_value = "staged,fused")]
+        pipeline: Vec<String>,
     },
-    /// Mesh-refinement study (error against zone size) for Flamant and the P-wave speed.
-    Refine,
+    /// Mesh-refinement study (error against zone size) for Flamant, the P-wave and the Rayleigh-wave speed.
+    Refine {
+        /// Only this study: flamant, pwave or rayleigh (default: all).
+        #[arg(long)]
+        only: Option<String>,
+    },
 }
 
 fn exit_code(e: &anyhow::Error) -> u8 {
@@ -84,8 +94,13 @@ fn main() -> ExitCode {
             threads,
         } => run(&scenario, out, threads),
         Cmd::Verify { out } => verify(&out),
-        Cmd::Bench { steps, scenario } => bench(&scenario, steps),
-        Cmd::Refine => refine(),
+        Cmd::Bench {
+            steps,
+            scenario,
+            threads,
+            pipeline,
+        } => bench(&scenario, steps, &threads, &pipeline),
+        Cmd::Refine { only } => refine(only.as_deref()),
     };
     match res {
         Ok(code) => ExitCode::from(code),
@@ -154,7 +169,22 @@ fn verify(out: &Path) -> anyhow::Result<u8> {
     Ok(if report.all_pass() { 0 } else { 1 })
 }
 
-fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
+fn bench(
+    path: &Path,
+    steps: u64,
+    threads_list: &[usize],
+    pipelines: &[String],
+) -> anyhow::Result<u8> {
+    let mut pipes = Vec::new();
+    for p in pipelines {
+        pipes.push(match p.as_str() {
+            "staged" => fdm::Pipeline::Staged,
+            "fused" => fdm::Pipeline::Fused,
+            o => anyhow::bail!(FdmError::Input(format!(
+                "unknown pipeline {o:?} (known: staged, fused)"
+            ))),
+        });
+    }
     let checked = fdm::scenario::Scenario::read(path)
         .and_then(|s| s.check())
         .map_err(anyhow::Error::from)
@@ -175,8 +205,8 @@ fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
         prepared.model.mode,
         prepared.model.damping
     );
-    for pipeline in [fdm::Pipeline::Staged, fdm::Pipeline::Fused] {
-        for threads in [1usize, 2] {
+    for &pipeline in &pipes {
+        for &threads in threads_list {
             let mut m = prepared.model.clone();
             m.pipeline = pipeline;
             let dt = prepared.dt;
@@ -217,10 +247,18 @@ fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
     Ok(0)
 }
 
-fn refine() -> anyhow::Result<u8> {
+fn refine(only: Option<&str>) -> anyhow::Result<u8> {
+    if let Some(o) = only {
+        if !["flamant", "pwave", "rayleigh"].contains(&o) {
+            anyhow::bail!(FdmError::Input(format!(
+                "unknown study {o:?} (known: flamant, pwave, rayleigh)"
+            )));
+        }
+    }
+    let want = |s: &str| only.is_none_or(|o| o == s);
     println!("| case | zone size (m) | value | reference | rel. error |");
     println!("|---|---|---|---|---|");
-    for dx in [0.2, 0.1, 0.05] {
+    for dx in [0.2, 0.1, 0.05].into_iter().filter(|_| want("flamant")) {
         for c in fdm::verify::flamant_cases(dx)? {
             println!(
                 "| {} | {dx} | {:.1} | {:.1} | {:.4} |",
@@ -228,14 +266,14 @@ fn refine() -> anyhow::Result<u8> {
             );
         }
     }
-    for dy in [0.4, 0.2, 0.1, 0.05] {
+    for dy in [0.4, 0.2, 0.1, 0.05].into_iter().filter(|_| want("pwave")) {
         let c = fdm::verify::pwave_speed(dy)?;
         println!(
             "| {} | {dy} | {:.3} | {:.3} | {:.5} |",
             c.name, c.value, c.reference, c.rel_error
         );
     }
-    for dx in [0.4, 0.2, 0.1] {
+    for dx in [0.4, 0.2, 0.1].into_iter().filter(|_| want("rayleigh")) {
         let c = fdm::verify::rayleigh_wave_speed(dx)?;
         println!(
             "| {} | {dx} | {:.3} | {:.3} | {:.5} |",

@@ -694,13 +694,14 @@ impl Model {
                     let c = zones[z];
                     let xc = c.map(|n| geom[n as usize]);
                     let vc = c.map(|n| v[n as usize]);
-                    let r = kernel::strain_rates(&xc, &vc);
+                    // in large strain the forces use the same (start-of-step) geometry as the rates
+                    let zg = kernel::zone_geometry(&xc);
+                    let r = kernel::strain_rates_geom(&zg, &vc);
                     let mc = pl.get(zp[z] as usize);
                     for t in 0..4 {
                         kernel::update_stress(&mut s[t], &r[t], dt, &el[z], mc, large);
                     }
-                    // in large strain the forces use the same (start-of-step) geometry as the rates
-                    *f = kernel::corner_forces(&xc, s, beta.map(|b| (&r, b, &el[z])));
+                    *f = kernel::corner_forces_geom(&zg, s, beta.map(|b| (&r, b, &el[z])));
                 });
         }
         self.timers.zone_pass += t0.elapsed();

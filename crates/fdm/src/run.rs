@@ -420,16 +420,19 @@ pub fn run(
         ));
         let tm = &p.model.timers;
         let tot = tm.total().as_secs_f64().max(1e-12);
-        let parts: Vec<String> = crate::model::Stage::ALL
-            .iter()
-            .map(|st| {
-                format!(
-                    "{} {:.0} %",
-                    st.name(),
-                    100.0 * tm.stage[*st as usize].as_secs_f64() / tot
-                )
-            })
-            .collect();
+        let mut parts: Vec<String> = Vec::new();
+        if tm.zone_pass.as_secs_f64() > 0.0 {
+            parts.push(format!(
+                "zone_pass (strain_rates + stresses + corner forces) {:.0} %",
+                100.0 * tm.zone_pass.as_secs_f64() / tot
+            ));
+        }
+        for st in crate::model::Stage::ALL {
+            let t = tm.stage[st as usize].as_secs_f64();
+            if t > 0.0 {
+                parts.push(format!("{} {:.0} %", st.name(), 100.0 * t / tot));
+            }
+        }
         log(&format!("stage times: {}", parts.join(", ")));
     }
     Ok(Summary {
