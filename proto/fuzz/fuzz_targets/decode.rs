@@ -5,7 +5,11 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let dec = proto::Decoder::new(1 << 20);
-    let cut = data.first().map(|&b| b as usize).unwrap_or(0).min(data.len());
+    let cut = data
+        .first()
+        .map(|&b| b as usize)
+        .unwrap_or(0)
+        .min(data.len());
     let mut buf = data[..cut].to_vec();
     while let Ok(Some(_)) = dec.decode(&mut buf) {}
     buf.extend_from_slice(&data[cut..]);
