@@ -1,0 +1,1 @@
+//! diagnose: placeholder until the diagnosis issue lands.
