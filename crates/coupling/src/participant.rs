@@ -1,8 +1,9 @@
 //! The participant: handshake, the strict lockstep loop of the paper (section 2.3, Fig. 8),
 //! coordinated checkpoints, over any [`Transport`].
 //!
-//! A solver plugs in through [`FdmSide`] or [`DemSide`] and knows nothing of sockets (the
-//! adapter shape of preCICE). At every step n:
+//! A solver either keeps its own loop and calls [`FdmParticipant`] / [`DemParticipant`] step by
+//! step (preCICE's shape), or plugs in through [`FdmSide`] / [`DemSide`] and lets [`run_fdm`] /
+//! [`run_dem`] drive it; either way it knows nothing of sockets. At every step n:
 //!
 //! 1. FDM: `state()` gives x_n, v_n of the coupling points; sent as `StepState(n)`.
 //! 2. DEM: `set_interface(x_n, v_n)` places the wall segments; `advance()` computes every
@@ -119,6 +120,21 @@ pub struct Schedule {
     pub end_step: u64,
     /// Steps at which both sides save their state (before StepState of that step is sent).
     pub checkpoint_at: Vec<u64>,
+}
+
+impl Schedule {
+    /// `end_step` steps with a checkpoint every `every` steps after `start` (none for 0).
+    pub fn every(start: u64, end_step: u64, every: u64) -> Schedule {
+        let checkpoint_at = if every == 0 {
+            Vec::new()
+        } else {
+            (start + 1..=end_step).filter(|n| n % every == 0).collect()
+        };
+        Schedule {
+            end_step,
+            checkpoint_at,
+        }
+    }
 }
 
 /// The tag both sides save a checkpoint at step `n` under.
@@ -351,7 +367,13 @@ impl<T: Transport> FdmParticipant<T> {
             next: step,
             working: step,
             end_step: sched.end_step,
-            checkpoint_at: sched.checkpoint_at.clone(),
+            checkpoint_at: {
+                // sorted for a binary search per step (a long run has many checkpoints)
+                let mut c = sched.checkpoint_at.clone();
+                c.sort_unstable();
+                c.dedup();
+                c
+            },
             checkpoints: Vec::new(),
             forces: vec![[0.0; 2]; n_points],
             clock: Clock::new(),
@@ -376,7 +398,8 @@ impl<T: Transport> FdmParticipant<T> {
     /// The tag of a checkpoint scheduled at the current step and not yet taken.
     pub fn checkpoint_due(&self) -> Option<String> {
         let taken = self.checkpoints.last().map(|c| c.step) == Some(self.next);
-        (self.checkpoint_at.contains(&self.next) && !taken).then(|| checkpoint_tag(self.next))
+        (self.checkpoint_at.binary_search(&self.next).is_ok() && !taken)
+            .then(|| checkpoint_tag(self.next))
     }
 
     /// Coordinated checkpoint at the current step: asks the DEM side to save, calls `save`
@@ -1034,6 +1057,14 @@ pub fn random_token() -> std::io::Result<String> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn schedule_every() {
+        let s = super::Schedule::every(0, 10, 4);
+        assert_eq!(s.checkpoint_at, vec![4, 8]);
+        assert_eq!(super::Schedule::every(4, 12, 4).checkpoint_at, vec![8, 12]);
+        assert!(super::Schedule::every(0, 10, 0).checkpoint_at.is_empty());
+    }
+
     #[test]
     fn tokens_differ_and_are_hex() {
         let (a, b) = (
