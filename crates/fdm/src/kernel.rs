@@ -36,46 +36,14 @@ fn tri_geometry(xc: &[[f64; 2]; 4], t: [usize; 3]) -> (f64, [[f64; 2]; 3]) {
     )
 }
 
-/// Geometry of the four triangles of a zone: twice their areas and the area-scaled shape-function
-/// gradients of their corners. Computed once per zone and step and shared by the strain rates and
-/// the corner forces.
-#[derive(Clone, Copy, Debug)]
-pub struct ZoneGeom {
-    /// Twice the signed area of each triangle.
-    pub a2: [f64; 4],
-    /// `2A grad N_k` of the three corners of each triangle.
-    pub g: [[[f64; 2]; 3]; 4],
-}
-
-/// The [`ZoneGeom`] of a zone with corner coordinates `xc`.
-#[inline(always)]
-pub fn zone_geometry(xc: &[[f64; 2]; 4]) -> ZoneGeom {
-    let mut zg = ZoneGeom {
-        a2: [0.0; 4],
-        g: [[[0.0; 2]; 3]; 4],
-    };
-    for (ti, &t) in TRIANGLES.iter().enumerate() {
-        let (a2, g) = tri_geometry(xc, t);
-        zg.a2[ti] = a2;
-        zg.g[ti] = g;
-    }
-    zg
-}
-
 /// Strain rates of the four triangles of a zone with the mixed-discretization volumetric average,
 /// from corner coordinates `xc` and corner velocities `vc`.
 #[inline(always)]
 pub fn strain_rates(xc: &[[f64; 2]; 4], vc: &[[f64; 2]; 4]) -> [TriRate; 4] {
-    strain_rates_geom(&zone_geometry(xc), vc)
-}
-
-/// [`strain_rates`] on a precomputed geometry.
-#[inline(always)]
-pub fn strain_rates_geom(zg: &ZoneGeom, vc: &[[f64; 2]; 4]) -> [TriRate; 4] {
     let mut out = [[0.0; 4]; 4];
     let mut area = [0.0; 4];
     for (ti, &t) in TRIANGLES.iter().enumerate() {
-        let (a2, g) = (zg.a2[ti], zg.g[ti]);
+        let (a2, g) = tri_geometry(xc, t);
         let inv = 1.0 / a2;
         let mut l = [0.0; 4]; // dvx/dx, dvx/dy, dvy/dx, dvy/dy
         for k in 0..3 {
@@ -148,19 +116,9 @@ pub fn corner_forces(
     s: &[Stress; 4],
     beta_rates: Option<(&[TriRate; 4], f64, &Elastic)>,
 ) -> [[f64; 2]; 4] {
-    corner_forces_geom(&zone_geometry(xc), s, beta_rates)
-}
-
-/// [`corner_forces`] on a precomputed geometry.
-#[inline(always)]
-pub fn corner_forces_geom(
-    zg: &ZoneGeom,
-    s: &[Stress; 4],
-    beta_rates: Option<(&[TriRate; 4], f64, &Elastic)>,
-) -> [[f64; 2]; 4] {
     let mut f = [[0.0; 2]; 4];
     for (ti, &t) in TRIANGLES.iter().enumerate() {
-        let g = zg.g[ti];
+        let (_, g) = tri_geometry(xc, t);
         let mut st = s[ti];
         if let Some((rates, beta, el)) = beta_rates {
             let e = rates[ti];

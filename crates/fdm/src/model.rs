@@ -417,6 +417,13 @@ impl Model {
         )
     }
 
+    /// Current coordinates and velocities of a named grid-point group, in the group's order
+    /// (`top` runs in increasing x): what the coupling server sends to the DEM side every step.
+    pub fn group_state(&self, name: &str) -> Result<(Vec<[f64; 2]>, Vec<[f64; 2]>), FdmError> {
+        let g = self.group(name)?;
+        Ok(self.gp_state(g))
+    }
+
     /// Current position of a grid point: the updated coordinates in large strain, reference plus
     /// displacement in small strain.
     pub fn x_current(&self, n: usize) -> [f64; 2] {
@@ -694,14 +701,15 @@ impl Model {
                     let c = zones[z];
                     let xc = c.map(|n| geom[n as usize]);
                     let vc = c.map(|n| v[n as usize]);
-                    // in large strain the forces use the same (start-of-step) geometry as the rates
-                    let zg = kernel::zone_geometry(&xc);
-                    let r = kernel::strain_rates_geom(&zg, &vc);
+                    let r = kernel::strain_rates(&xc, &vc);
                     let mc = pl.get(zp[z] as usize);
                     for t in 0..4 {
                         kernel::update_stress(&mut s[t], &r[t], dt, &el[z], mc, large);
                     }
-                    *f = kernel::corner_forces_geom(&zg, s, beta.map(|b| (&r, b, &el[z])));
+                    // in large strain the forces use the same (start-of-step) geometry as the rates;
+                    // recomputing it from the corner coordinates in registers costs fewer instructions
+                    // than keeping it (callgrind: 1002 against 1045 per zone-step)
+                    *f = kernel::corner_forces(&xc, s, beta.map(|b| (&r, b, &el[z])));
                 });
         }
         self.timers.zone_pass += t0.elapsed();
