@@ -233,6 +233,9 @@ impl TimeFn {
     }
 }
 
+/// Coordinates and velocities of a list of grid points, in the list's order.
+pub type GpState = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
 /// Fixity bits of a grid point.
 pub const FIX_X: u8 = 1;
 /// Fixity bit for y.
@@ -410,7 +413,7 @@ impl Model {
     }
 
     /// Current coordinates and velocities of the listed grid points (what the coupling sends).
-    pub fn gp_state(&self, gps: &[u32]) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    pub fn gp_state(&self, gps: &[u32]) -> GpState {
         (
             gps.iter().map(|&n| self.x_current(n as usize)).collect(),
             gps.iter().map(|&n| self.v[n as usize]).collect(),
@@ -419,7 +422,7 @@ impl Model {
 
     /// Current coordinates and velocities of a named grid-point group, in the group's order
     /// (`top` runs in increasing x): what the coupling server sends to the DEM side every step.
-    pub fn group_state(&self, name: &str) -> Result<(Vec<[f64; 2]>, Vec<[f64; 2]>), FdmError> {
+    pub fn group_state(&self, name: &str) -> Result<GpState, FdmError> {
         let g = self.group(name)?;
         Ok(self.gp_state(g))
     }
