@@ -102,6 +102,7 @@ pub fn bench_world(bed: &Bed) -> Result<(DemWorld, StepParams), DemError> {
         skin: 1e-3,
         coulomb_on_total: true,
         min_chunk: 1024,
+        keep_contact_forces: false,
     };
     Ok((w, params))
 }
@@ -144,11 +145,16 @@ pub fn run_bench(bed: &Bed, steps: u64, ke_step: u64) -> Result<BenchResult, Dem
     }
     let seconds = t0.elapsed().as_secs_f64();
     crate::check_finite(&w)?;
+    let d = &w.disks;
     let contacts = w
         .contacts
-        .force
+        .disk
         .iter()
-        .filter(|f| f[0] != 0.0 || f[1] != 0.0)
+        .filter(|c| {
+            let (a, b) = (d.pos[c.i as usize], d.pos[c.j as usize]);
+            let r = d.radius[c.i as usize] + d.radius[c.j as usize];
+            (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) < r * r
+        })
         .count();
     Ok(BenchResult {
         n: w.disks.len(),

@@ -57,6 +57,12 @@ impl Stage {
 /// depend on the thread count, so neither do the results (bit for bit).
 pub const CHUNKS: usize = 8;
 
+const FREE: crate::world::Motion = crate::world::Motion {
+    fix: [false; 3],
+    velocity: [0.0; 2],
+    omega: 0.0,
+};
+
 /// Accumulated wall-clock seconds per stage.
 #[derive(Debug, Clone, Default)]
 pub struct Timers {
@@ -105,6 +111,10 @@ pub struct StepParams {
     pub coulomb_on_total: bool,
     /// Smallest number of items handed to one rayon task.
     pub min_chunk: usize,
+    /// Keep each contact's force in `Contacts::force` (snapshots, measurement circles,
+    /// force chains). The peer benchmark turns it off (LAMMPS keeps no per-pair forces
+    /// either); the forces then stay zero.
+    pub keep_contact_forces: bool,
 }
 
 impl Default for StepParams {
@@ -116,6 +126,7 @@ impl Default for StepParams {
             skin: 1e-3,
             coulomb_on_total: false,
             min_chunk: 2048,
+            keep_contact_forces: true,
         }
     }
 }
@@ -145,6 +156,8 @@ pub struct DemPipeline {
     scratch_pairs: Vec<DiskContact>,
     kin: Vec<DiskKin>,
     inv_mass: Vec<[f64; 2]>,
+    // bodies with no fixed degree of freedom (their Motion need not be read)
+    free: Vec<bool>,
 }
 
 /// What a contact needs of one disk, packed in one cache line: its centre and radius and
@@ -236,6 +249,7 @@ impl DemPipeline {
             self.acc.resize(CHUNKS * nb.max(1), [0.0; 3]);
             let body = &world.disks.body;
             let ranges = &self.chunk_range;
+            let keep = params.keep_contact_forces;
             world
                 .contacts
                 .disk
@@ -272,7 +286,9 @@ impl DemPipeline {
                             total,
                             strength,
                         );
-                        *out = r;
+                        if keep {
+                            *out = r;
+                        }
                         if r[0] != 0.0 || r[1] != 0.0 || r[2] != 0.0 || r[3] != 0.0 {
                             let (bi, bj) = (body[i] as usize, body[j] as usize);
                             let a = &mut acc[bi];
@@ -385,10 +401,12 @@ impl DemPipeline {
         t0 = self.timers.add(Stage::Bonds, t0);
 
         // loads: applied forces + moving wheel loads, per body
-        self.loads.clear();
-        self.loads.extend_from_slice(&world.bodies.applied);
-        for ml in &self.moving_loads {
-            ml.apply(world, world.time, &mut self.loads);
+        if !self.moving_loads.is_empty() {
+            self.loads.clear();
+            self.loads.extend_from_slice(&world.bodies.applied);
+            for ml in &self.moving_loads {
+                ml.apply(world, world.time, &mut self.loads);
+            }
         }
         t0 = self.timers.add(Stage::Loads, t0);
 
@@ -413,8 +431,14 @@ impl DemPipeline {
         let bs = &world.bonds.state;
         let (dw_start, dw_list) = (&self.dw_start, &self.dw_list);
         let (bd_start, bd_list) = (&self.bd_start, &self.bd_list);
-        let loads = &self.loads;
         let b = &mut world.bodies;
+        // without moving loads the applied forces are used as they are (no copy)
+        let loads: &[[f64; 2]] = if self.moving_loads.is_empty() {
+            &b.applied
+        } else {
+            &self.loads
+        };
+        let free = &self.free;
         let mass = &b.mass;
         let motion = &b.motion;
         b.pos
@@ -460,7 +484,7 @@ impl DemPipeline {
                     }
                     *force = f;
                     *torque = tq;
-                    let mo = motion[k];
+                    let mo = if free[k] { FREE } else { motion[k] };
                     let v_old = *vel;
                     if alpha > 0.0 {
                         // PFC local damping: F_d = -alpha |F| sign(v), per component
@@ -742,6 +766,11 @@ impl DemPipeline {
             }
         }
         self.scratch_pairs = std::mem::replace(&mut world.contacts.disk, new_pairs);
+        world.contacts.force.clear();
+        world
+            .contacts
+            .force
+            .resize(world.contacts.disk.len(), [0.0; 4]);
         // walls: every disk against every segment
         let w = &world.walls;
         let mut new_w: Vec<WallContact> = Vec::new();
@@ -834,6 +863,9 @@ impl DemPipeline {
             &mut self.bd_start,
             &mut self.bd_list,
         );
+        self.free.clear();
+        self.free
+            .extend(world.bodies.motion.iter().map(|m| m.fix == [false; 3]));
         self.inv_mass.clear();
         self.inv_mass
             .extend((0..nb).map(|k| [1.0 / world.bodies.mass[k], 1.0 / world.bodies.inertia[k]]));

@@ -297,6 +297,12 @@ fn settle_static(
 /// tension and the beam would no longer be the linear one of the reference).
 /// Returns (mid-span deflection, the world in the deflected state).
 pub fn rail_simply_supported() -> Result<(CaseResult, DemWorld), DemError> {
+    rail_simply_supported_with(true)
+}
+
+/// The same beam; `roller = false` holds both end disks in both directions (pin-pin), the
+/// variant that shows the membrane stiffening (docs/parts/dem-verification.md).
+pub fn rail_simply_supported_with(roller: bool) -> Result<(CaseResult, DemWorld), DemError> {
     let mut w = DemWorld::new();
     let ids = rail(&mut w, 41, 0.0)?;
     let (b0, b1) = (
@@ -305,7 +311,7 @@ pub fn rail_simply_supported() -> Result<(CaseResult, DemWorld), DemError> {
     );
     w.bodies.motion[b0] = Motion::pinned();
     w.bodies.motion[b1] = Motion {
-        fix: [false, true, false],
+        fix: [!roller, true, false],
         ..Motion::default()
     };
     let mid = ids[20] as usize;

@@ -79,3 +79,14 @@ fn a_wrong_reference_fails() {
     c.reference = 300.0;
     assert!(!c.pass());
 }
+
+/// Not a verification case: prints the pin-pin variant for the documentation.
+#[test]
+#[ignore = "documentation study"]
+fn rail_pin_pin_study() {
+    let (c, _) = verify::rail_simply_supported_with(false).unwrap();
+    println!(
+        "pin-pin mid-span deflection {} m vs linear {} m",
+        c.value, c.reference
+    );
+}
