@@ -1,7 +1,9 @@
-//! Prints the range of every channel of a history file: `cargo run --example peek FILE.h5`.
+//! Prints the range of every channel of a history file, and optionally plots some of them:
+//! `cargo run --release --example peek FILE.h5 [OUT.png CHANNEL...]`.
 fn main() {
-    let path = std::env::args().nth(1).expect("history file");
-    let h = record::read_history(std::path::Path::new(&path)).expect("readable history");
+    let args: Vec<String> = std::env::args().collect();
+    let path = args.get(1).expect("history file");
+    let h = record::read_history(std::path::Path::new(path)).expect("readable history");
     println!(
         "{} samples, t = {} .. {}",
         h.time.len(),
@@ -17,5 +19,24 @@ fn main() {
             "{:<28} {:>12.4e} .. {:>12.4e} {} (first {:.4e})",
             c.name, mn, mx, c.unit, c.values[0]
         );
+    }
+    if let Some(png) = args.get(2) {
+        let panels: Vec<record::plot::Panel> =
+            args[3..]
+                .iter()
+                .map(|name| {
+                    let c = h.channel(name).expect("channel exists");
+                    record::plot::Panel::new(name, "t (s)", &c.unit).with(
+                        record::plot::Series::new(name, h.time.clone(), c.values.clone()),
+                    )
+                })
+                .collect();
+        record::plot::write_png(
+            std::path::Path::new(png),
+            &panels,
+            900,
+            220 * panels.len() as u32,
+        )
+        .expect("png written");
     }
 }
