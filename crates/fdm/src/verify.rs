@@ -465,6 +465,12 @@ pub fn rayleigh_damping_ratio() -> Result<Case, FdmError> {
         .filter(|&i| ys[i] > ys[i - 1] && ys[i] >= ys[i + 1] && ys[i] > 0.0)
         .map(|i| ys[i])
         .collect();
+    if peaks.len() < 3 {
+        return Err(FdmError::Input(format!(
+            "rayleigh_damping_ratio: only {} velocity peaks in 1 s, expected about 11",
+            peaks.len()
+        )));
+    }
     let n = peaks.len().min(9) - 1;
     let delta = (peaks[0] / peaks[n]).ln() / n as f64;
     let xi = delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt();

@@ -149,3 +149,71 @@ fn stable_limit_separates_stable_from_unstable() {
     assert!(g_ok < 10.0, "growth {g_ok} at 0.98 of the limit");
     assert!(g_bad > 1e6, "growth {g_bad} at 1.5 times the limit");
 }
+
+/// The reductions of the stable step for stiffness-proportional Rayleigh damping and for the
+/// viscous-spring boundary (stiff springs, small R) keep the step stable: 0.98 of the reduced limit
+/// stays bounded, while the undamped zone limit would not be.
+#[test]
+fn reduced_limits_for_rayleigh_and_viscous_boundary_are_stable() {
+    let build = || {
+        let mut m = Model::new(
+            Grid::layered(
+                [0.0, 0.0],
+                2.0,
+                20,
+                &[LayerSpec {
+                    name: "a".into(),
+                    thickness: 1.0,
+                    rows: 20,
+                    material: 0,
+                }],
+            ),
+            vec![elastic("a", 100e6, 0.3, 2000.0)],
+        );
+        for (n, v) in m.v.iter_mut().enumerate() {
+            let s = if (n + n / 21) % 2 == 0 { 1.0 } else { -1.0 };
+            *v = [0.01 * s, -0.01 * s];
+        }
+        m
+    };
+    let growth = |m: &mut Model, dt: f64| {
+        m.step(dt);
+        let e0 = m.kinetic_energy();
+        let mut emax: f64 = 0.0;
+        for _ in 0..3000 {
+            m.step(dt);
+            emax = emax.max(m.kinetic_energy());
+        }
+        emax / e0
+    };
+    // strong stiffness-proportional damping: 30 % at 20 Hz
+    let mut m = build();
+    m.fix_group("bottom", FIX_X | FIX_Y).unwrap();
+    m.damping = Damping::rayleigh(0.3, 20.0);
+    let dt = 0.98 * m.stable_dt();
+    assert!(dt < 0.5 * m.dt_zones(), "the Rayleigh reduction is active");
+    let g = growth(&mut m, dt);
+    assert!(g < 10.0, "Rayleigh: growth {g}");
+    let mut m = build();
+    m.fix_group("bottom", FIX_X | FIX_Y).unwrap();
+    m.damping = Damping::rayleigh(0.3, 20.0);
+    let dtz = 0.98 * m.dt_zones();
+    let g = growth(&mut m, dtz);
+    assert!(
+        g > 1e3,
+        "without the reduction the step diverges: growth {g}"
+    );
+    // viscous-spring boundary on three sides with a source 5 cm away (stiff springs)
+    let mut m = build();
+    for (side, nrm) in [
+        ("bottom", [0.0, -1.0]),
+        ("left", [-1.0, 0.0]),
+        ("right", [1.0, 0.0]),
+    ] {
+        m.add_viscous_boundary(side, nrm, 1.33, 0.67, 0.05).unwrap();
+    }
+    let dt = 0.98 * m.stable_dt();
+    assert!(dt < m.dt_zones(), "the boundary reduction is active");
+    let g = growth(&mut m, dt);
+    assert!(g < 10.0, "viscous boundary: growth {g}");
+}
