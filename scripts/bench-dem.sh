@@ -36,6 +36,8 @@ for n in 10k 50k; do
   l1=$(lammps_rate "bed$n" "$steps" 1)
   ours=$("$bin" bench --bed "$shared/bench/beds/bed$n.xyr.gz" --steps "$steps" --threads 1,2 2>/dev/null)
   echo "$ours"
+  # the same with LAMMPS's skin of 1 mm (ours defaults to 0.1 mm), for reference
+  "$bin" bench --bed "$shared/bench/beds/bed$n.xyr.gz" --steps "$steps" --threads 1 --skin 1e-3 2>/dev/null
   l2=$(lammps_rate "bed$n" "$steps" 2)
   o1=$(echo "$ours" | awk '/threads=1 / {for(i=1;i<=NF;i++) if ($i ~ /^particle-steps/) {split($i,a,"="); print a[2]+0}}')
   o2=$(echo "$ours" | awk '/threads=2 / {for(i=1;i<=NF;i++) if ($i ~ /^particle-steps/) {split($i,a,"="); print a[2]+0}}')

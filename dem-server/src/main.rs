@@ -51,6 +51,9 @@ enum Cmd {
         /// Thread counts to time, comma separated.
         #[arg(long, default_value = "1,2")]
         threads: String,
+        /// Verlet skin (m); default 1e-4 (LAMMPS's input uses 1e-3).
+        #[arg(long)]
+        skin: Option<f64>,
     },
 }
 
@@ -157,6 +160,7 @@ fn real_main(cli: Cli) -> Result<i32> {
             bed,
             steps,
             threads,
+            skin,
         } => {
             let b = read_bed(&bed)?;
             let steps = steps.unwrap_or(if b.disks.len() <= 20_000 {
@@ -175,13 +179,14 @@ fn real_main(cli: Cli) -> Result<i32> {
                     bail!("--threads: 0 is not a thread count");
                 }
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
-                let r = pool.install(|| dem::bench::run_bench(&b, steps, ke_step))?;
+                let r = pool.install(|| dem::bench::run_bench_with(&b, steps, ke_step, skin))?;
                 let rate = r.rate();
                 let speedup = base.map(|b: f64| rate / b).unwrap_or(1.0);
                 base.get_or_insert(rate);
                 println!(
-                    "bench {} disks={} steps={} threads={} wall={:.3}s particle-steps/s={:.3}M speedup={:.2} KE(step {})={:.5} J contacts={}",
+                    "bench {} skin={:e} disks={} steps={} threads={} wall={:.3}s particle-steps/s={:.3}M speedup={:.2} KE(step {})={:.5} J contacts={}",
                     bed.display(),
+                    skin.unwrap_or(1e-4),
                     r.n,
                     r.steps,
                     t,

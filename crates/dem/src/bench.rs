@@ -67,7 +67,10 @@ pub fn parse_bed(text: &str, name: &str) -> Result<Bed, DemError> {
     Ok(Bed { x, y, disks })
 }
 
-/// The world and step parameters of the benchmark law.
+/// The world and step parameters of the benchmark law. The Verlet skin is 0.1 mm (LAMMPS's
+/// input uses 1 mm): in the settled bed the list is then rebuilt about 16 times in 20,000
+/// steps and holds 17k instead of 23k candidates for 15k contacts. `run_bench_with` takes
+/// another skin.
 pub fn bench_world(bed: &Bed) -> Result<(DemWorld, StepParams), DemError> {
     let mut w = DemWorld::new();
     let mat = w.add_material(Material {
@@ -99,7 +102,7 @@ pub fn bench_world(bed: &Bed) -> Result<(DemWorld, StepParams), DemError> {
         dt: 1e-6,
         gravity: [0.0, -9.81],
         local_damping: 0.0,
-        skin: 1e-3,
+        skin: 1e-4,
         coulomb_on_total: true,
         min_chunk: 1024,
         keep_contact_forces: false,
@@ -133,7 +136,21 @@ impl BenchResult {
 
 /// Runs `steps` steps of the bed; records the kinetic energy after `ke_step` steps.
 pub fn run_bench(bed: &Bed, steps: u64, ke_step: u64) -> Result<BenchResult, DemError> {
-    let (mut w, p) = bench_world(bed)?;
+    run_bench_with(bed, steps, ke_step, None)
+}
+
+/// [`run_bench`] with an optional Verlet skin (m).
+pub fn run_bench_with(
+    bed: &Bed,
+    steps: u64,
+    ke_step: u64,
+    skin: Option<f64>,
+) -> Result<BenchResult, DemError> {
+    let (mut w, mut p) = bench_world(bed)?;
+    if let Some(s) = skin {
+        crate::world::positive("--skin", s)?;
+        p.skin = s;
+    }
     let mut pipe = DemPipeline::new();
     let mut ke = None;
     let t0 = Instant::now();
