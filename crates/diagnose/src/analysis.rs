@@ -1,0 +1,905 @@
+//! Align, locate, explain: the diagnosis proper (`docs/parts/diagnose-physics.md`).
+
+use crate::forward::{chain, held_sleepers, sample_uniform, simulate, site_centre, Fidelity, Sim, CASE, RUN};
+use crate::mechanism::Mechanism;
+use crate::nm::minimise;
+use crate::sensors::{Recording, SensorsFile};
+use crate::Result;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f64::consts::PI;
+use vtdm::Scenario;
+
+/// Frequency bands of the locate step, Hz.
+pub const BANDS: [(f64, f64); 6] = [
+    (0.0, 20.0),
+    (20.0, 80.0),
+    (80.0, 250.0),
+    (250.0, 600.0),
+    (600.0, 1200.0),
+    (1200.0, 2500.0),
+];
+/// A cell is significant when its residual energy exceeds KAPPA times the expected noise
+/// energy plus the model-resolution allowance PHI^2 times the recorded energy.
+pub const KAPPA: f64 = 4.0;
+pub const PHI: f64 = 0.05;
+/// Per-channel gain (calibration) freedom in the comparison.
+pub const GAIN_LIMIT: f64 = 0.07;
+/// Half length of an axle-passage window, m (half the 2.8 m bogie wheelbase).
+pub const WINDOW_HALF_M: f64 = 1.4;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Cell {
+    pub sensor: String,
+    pub axle: usize,
+    pub t_start: f64,
+    pub t_end: f64,
+    pub band_hz: [f64; 2],
+    /// residual energy / expected noise energy
+    pub snr: f64,
+    pub magnitude_error_db: f64,
+    pub phase_error_deg: f64,
+    pub significant: bool,
+}
+
+/// Everything the comparison needs once the recording is aligned.
+pub struct Context<'a> {
+    pub sc: &'a Scenario,
+    pub rec: &'a Recording,
+    pub fid: Fidelity,
+    /// Estimated train speed, m/s, and time offset (t_rec = t_sim + offset), s.
+    pub speed: f64,
+    pub offset: f64,
+    /// Analysed sample range per channel.
+    pub range: Vec<(usize, usize)>,
+    pub sigma: Vec<f64>,
+    pub rec_energy: Vec<f64>,
+    pub base: Sim,
+    pub base_pred: Vec<Vec<f64>>,
+    pub wheel_x0: [f64; 4],
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Dense chain outputs of a simulation (no resonance unless asked).
+fn dense_chains(sim: &Sim, rec: &Recording, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
+    rec.sensors
+        .iter()
+        .enumerate()
+        .map(|(c, s)| {
+            let res = match mech {
+                Mechanism::SensorResonance { sensor, freq_hz, damping_ratio } if *sensor == s.name => {
+                    Some((*freq_hz, *damping_ratio))
+                }
+                _ => None,
+            };
+            chain(&sim.raw[c], s, 1.0 / sim.dt, res)
+        })
+        .collect()
+}
+
+/// 1 - rho^2 summed over channels for the warped prediction (scale-free comparison).
+fn warp_cost(rec_y: &[Vec<f64>], rec_t: &[Vec<f64>], dense: &[Vec<f64>], dt: f64, r: f64, off: f64) -> f64 {
+    let mut cost = 0.0;
+    for c in 0..rec_y.len() {
+        let p = sample_uniform(&dense[c], dt, rec_t[c].iter().map(|&t| r * (t - off)));
+        let (ab, aa, bb) = (dot(&rec_y[c], &p), dot(&rec_y[c], &rec_y[c]), dot(&p, &p));
+        if aa > 0.0 && bb > 0.0 {
+            cost += 1.0 - ab * ab / (aa * bb);
+        } else {
+            cost += 1.0;
+        }
+    }
+    cost
+}
+
+fn zero_phase_lp(x: &[f64], cutoff: f64, rate: f64) -> Result<Vec<f64>> {
+    let lp = record::signal::LowPass::butterworth(2, cutoff, rate)?;
+    let x0 = x[0];
+    let y: Vec<f64> = x.iter().map(|v| v - x0).collect();
+    Ok(lp.apply_zero_phase(&y).into_iter().map(|v| v + x0).collect())
+}
+
+fn grid_search(
+    f: &(dyn Fn(f64, f64) -> f64 + Sync),
+    r: (f64, f64, usize),
+    o: (f64, f64, usize),
+) -> (f64, f64) {
+    let pts: Vec<(f64, f64)> = (0..r.2)
+        .flat_map(|i| {
+            (0..o.2).map(move |j| {
+                (
+                    r.0 + (r.1 - r.0) * i as f64 / (r.2 - 1).max(1) as f64,
+                    o.0 + (o.1 - o.0) * j as f64 / (o.2 - 1).max(1) as f64,
+                )
+            })
+        })
+        .collect();
+    let vals: Vec<f64> = pts.par_iter().map(|&(a, b)| f(a, b)).collect();
+    let mut best = 0;
+    for i in 1..vals.len() {
+        if vals[i] < vals[best] {
+            best = i;
+        }
+    }
+    pts[best]
+}
+
+impl<'a> Context<'a> {
+    /// Aligns the recording with the baseline: train speed and time offset from the axle
+    /// passages (coarse and medium grids on 30 Hz envelopes, then a full-band refinement),
+    /// then reruns the baseline at the estimated speed and refines the offset.
+    pub fn align(sc: &'a Scenario, rec: &'a Recording, fid: Fidelity) -> Result<Context<'a>> {
+        let v0 = sc.speed();
+        let sim0 = simulate(sc, v0, &Mechanism::None, &rec.sensors, &fid)?;
+        let dense0 = dense_chains(&sim0, rec, &Mechanism::None)?;
+        let rate = 1.0 / sim0.dt;
+        // envelopes: the signal for quasi-static quantities, its square for accelerations
+        let env = |x: &[f64], acc: bool, fs: f64| -> Result<Vec<f64>> {
+            let m = x.iter().sum::<f64>() / x.len() as f64;
+            let y: Vec<f64> = if acc { x.iter().map(|v| (v - m) * (v - m)).collect() } else { x.to_vec() };
+            zero_phase_lp(&y, 30.0, fs)
+        };
+        let t0 = rec.columns.iter().map(|c| c.t[0]).fold(f64::INFINITY, f64::min);
+        let t1 = rec.columns.iter().map(|c| *c.t.last().unwrap()).fold(f64::NEG_INFINITY, f64::max);
+        let mut re_y = Vec::new();
+        let mut re_t = Vec::new();
+        let mut de = Vec::new();
+        let grid: Vec<f64> = (0..).map(|k| t0 + k as f64 / 500.0).take_while(|&t| t <= t1).collect();
+        for (c, s) in rec.sensors.iter().enumerate() {
+            let acc = s.quantity.is_acceleration();
+            let e = env(&rec.columns[c].y, acc, s.sampling_rate_hz)?;
+            re_y.push(record::signal::interpolate(&rec.columns[c].t, &e, &grid)?);
+            re_t.push(grid.clone());
+            de.push(env(&dense0[c], acc, rate)?);
+        }
+        let dur = sc.run.duration;
+        let f = |r: f64, off: f64| warp_cost(&re_y, &re_t, &de, sim0.dt, r, off);
+        let (r1, o1) = grid_search(&f, (0.92, 1.08, 81), (t0 - 0.5 * dur, t1 - 0.5 * dur, ((t1 - t0) / 0.002) as usize + 1));
+        let (r2, o2) = grid_search(&f, (r1 - 0.003, r1 + 0.003, 31), (o1 - 0.004, o1 + 0.004, 41));
+        // full band on the analysed part
+        let sel = |off: f64, r: f64| -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+            let mut ys = Vec::new();
+            let mut ts = Vec::new();
+            for col in &rec.columns {
+                let (mut y, mut t) = (Vec::new(), Vec::new());
+                for (ti, yi) in col.t.iter().zip(&col.y) {
+                    let tau = r * (ti - off);
+                    if tau > 0.05 && tau < dur - 0.02 {
+                        t.push(*ti);
+                        y.push(*yi);
+                    }
+                }
+                ys.push(y);
+                ts.push(t);
+            }
+            (ys, ts)
+        };
+        let (fy, ft) = sel(o2, r2);
+        let f3 = |r: f64, off: f64| warp_cost(&fy, &ft, &dense0, sim0.dt, r, off);
+        let (r3, o3) = grid_search(&f3, (r2 - 6e-4, r2 + 6e-4, 31), (o2 - 6e-4, o2 + 6e-4, 61));
+        let speed = v0 * r3;
+        let base = simulate(sc, speed, &Mechanism::None, &rec.sensors, &fid)?;
+        let dense = dense_chains(&base, rec, &Mechanism::None)?;
+        let f4 = |_r: f64, off: f64| warp_cost(&fy, &ft, &dense, base.dt, 1.0, off);
+        let (_, offset) = grid_search(&f4, (1.0, 1.0, 1), (o3 - 1.5e-4, o3 + 1.5e-4, 61));
+        let wheel_x0 = base.wheel_x0;
+        let mut ctx = Context {
+            sc,
+            rec,
+            fid,
+            speed,
+            offset,
+            range: vec![],
+            sigma: vec![],
+            rec_energy: vec![],
+            base_pred: vec![],
+            base,
+            wheel_x0,
+        };
+        for col in &rec.columns {
+            let i0 = col.t.partition_point(|&t| t - offset <= 0.05);
+            let i1 = col.t.partition_point(|&t| t - offset < dur - 0.02);
+            ctx.range.push((i0, i1.max(i0 + 1)));
+        }
+        ctx.base_pred = ctx.predict_dense(&dense);
+        // noise floor from the quiet part: before the front wheel is 4 m from the sensor
+        for (c, s) in rec.sensors.iter().enumerate() {
+            let col = &rec.columns[c];
+            let tq = offset + (s.position_m - 4.0 - wheel_x0[0]) / speed;
+            let q: Vec<f64> = col.t.iter().zip(&col.y).filter(|(t, _)| **t < tq).map(|(_, y)| *y).collect();
+            let sigma = if q.len() >= 30 {
+                let m = q.iter().sum::<f64>() / q.len() as f64;
+                (q.iter().map(|v| (v - m).powi(2)).sum::<f64>() / q.len() as f64).sqrt()
+            } else {
+                // fallback: successive differences of the residual
+                let (i0, i1) = ctx.range[c];
+                let r: Vec<f64> = (i0..i1).map(|i| col.y[i] - ctx.base_pred[c][i - i0]).collect();
+                let d: Vec<f64> = r.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+                let mut d2 = d.clone();
+                d2.sort_by(|a, b| a.total_cmp(b));
+                d2.get(d2.len() / 2).copied().unwrap_or(0.0) / (0.6745 * 2f64.sqrt())
+            };
+            ctx.sigma.push(sigma.max(1e-30));
+            let (i0, i1) = ctx.range[c];
+            ctx.rec_energy.push(col.y[i0..i1].iter().map(|v| v * v).sum::<f64>().max(1e-300));
+        }
+        Ok(ctx)
+    }
+
+    fn predict_dense(&self, dense: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        self.rec
+            .columns
+            .iter()
+            .enumerate()
+            .map(|(c, col)| {
+                let (i0, i1) = self.range[c];
+                sample_uniform(&dense[c], self.base.dt, col.t[i0..i1].iter().map(|&t| t - self.offset))
+            })
+            .collect()
+    }
+
+    /// Predictions for a mechanism (a fresh forward run unless only a sensor changes).
+    pub fn predict(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
+        let dense = match mech {
+            Mechanism::None => return Ok(self.base_pred.clone()),
+            Mechanism::SensorResonance { .. } => dense_chains(&self.base, self.rec, mech)?,
+            _ => {
+                let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, &self.fid)?;
+                dense_chains(&sim, self.rec, mech)?
+            }
+        };
+        Ok(self.predict_dense(&dense))
+    }
+
+    /// Per-channel gains (least squares, within +-GAIN_LIMIT) and the normalised RMS misfit
+    /// sqrt(mean_c sum (y - g p)^2 / sum y^2).
+    pub fn misfit(&self, pred: &[Vec<f64>]) -> (f64, Vec<f64>) {
+        let mut e = 0.0;
+        let mut gains = Vec::new();
+        for c in 0..pred.len() {
+            let (i0, i1) = self.range[c];
+            let y = &self.rec.columns[c].y[i0..i1];
+            let p = &pred[c];
+            let pp = dot(p, p);
+            let g = if pp > 0.0 { (dot(y, p) / pp).clamp(1.0 - GAIN_LIMIT, 1.0 + GAIN_LIMIT) } else { 1.0 };
+            let r: f64 = y.iter().zip(p).map(|(a, b)| (a - g * b).powi(2)).sum();
+            e += r / self.rec_energy[c];
+            gains.push(g);
+        }
+        ((e / pred.len() as f64).sqrt(), gains)
+    }
+
+    /// The misfit white noise alone would leave.
+    pub fn noise_misfit(&self) -> f64 {
+        let mut e = 0.0;
+        for c in 0..self.sigma.len() {
+            let (i0, i1) = self.range[c];
+            e += (i1 - i0) as f64 * self.sigma[c].powi(2) / self.rec_energy[c];
+        }
+        (e / self.sigma.len() as f64).sqrt()
+    }
+
+    /// The misfit the run model's discretisation alone leaves against the finer model.
+    pub fn model_floor(&self) -> Result<f64> {
+        let fine = simulate(self.sc, self.speed, &Mechanism::None, &self.rec.sensors, &CASE)?;
+        let dense = dense_chains(&fine, self.rec, &Mechanism::None)?;
+        let pf: Vec<Vec<f64>> = self
+            .rec
+            .columns
+            .iter()
+            .enumerate()
+            .map(|(c, col)| {
+                let (i0, i1) = self.range[c];
+                sample_uniform(&dense[c], fine.dt, col.t[i0..i1].iter().map(|&t| t - self.offset))
+            })
+            .collect();
+        let mut e = 0.0;
+        for c in 0..pf.len() {
+            let r: f64 = pf[c].iter().zip(&self.base_pred[c]).map(|(a, b)| (a - b).powi(2)).sum();
+            e += r / self.rec_energy[c];
+        }
+        Ok((e / pf.len() as f64).sqrt())
+    }
+
+    /// Time at which wheel j (0-based) is over x.
+    pub fn pass_time(&self, j: usize, x: f64) -> f64 {
+        self.offset + (x - self.wheel_x0[j]) / self.speed
+    }
+
+    /// Time-frequency residuals per sensor, axle window and band.
+    pub fn locate(&self, pred: &[Vec<f64>], gains: &[f64]) -> Vec<Cell> {
+        let mut cells = Vec::new();
+        for (c, s) in self.rec.sensors.iter().enumerate() {
+            let col = &self.rec.columns[c];
+            let (i0, i1) = self.range[c];
+            let fs = s.sampling_rate_hz;
+            let top = (SensorsFile::passband(s) * 1.25).min(0.5 * fs);
+            let half = WINDOW_HALF_M / self.speed;
+            for j in 0..4 {
+                let tc = self.pass_time(j, s.position_m);
+                let a = col.t.partition_point(|&t| t < tc - half).max(i0);
+                let b = col.t.partition_point(|&t| t < tc + half).min(i1);
+                if b < a + 16 {
+                    continue;
+                }
+                let n = b - a;
+                let w: Vec<f64> = (0..n).map(|k| 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos()).collect();
+                let sw2: f64 = w.iter().map(|v| v * v).sum();
+                let y: Vec<f64> = (a..b).map(|i| col.y[i]).collect();
+                let p: Vec<f64> = (a..b).map(|i| gains[c] * pred[c][i - i0]).collect();
+                let ym = y.iter().sum::<f64>() / n as f64;
+                for &(lo, hi) in BANDS.iter() {
+                    if lo >= top {
+                        continue;
+                    }
+                    let hi = hi.min(0.5 * fs);
+                    let k0 = (lo * n as f64 / fs).ceil() as usize;
+                    let k1 = ((hi * n as f64 / fs).floor() as usize).min(n / 2);
+                    if k1 < k0 {
+                        continue;
+                    }
+                    let (mut er, mut ey, mut ep) = (0.0, 0.0, 0.0);
+                    let (mut cr, mut ci) = (0.0, 0.0);
+                    for k in k0..=k1 {
+                        let (mut yr, mut yi, mut pr, mut pi) = (0.0, 0.0, 0.0, 0.0);
+                        for m in 0..n {
+                            let ang = -2.0 * PI * (k * m) as f64 / n as f64;
+                            let (sn, cs) = ang.sin_cos();
+                            let yv = w[m] * (y[m] - ym);
+                            let pv = w[m] * (p[m] - ym);
+                            yr += yv * cs;
+                            yi += yv * sn;
+                            pr += pv * cs;
+                            pi += pv * sn;
+                        }
+                        er += (yr - pr).powi(2) + (yi - pi).powi(2);
+                        ey += yr * yr + yi * yi;
+                        ep += pr * pr + pi * pi;
+                        cr += yr * pr + yi * pi;
+                        ci += yi * pr - yr * pi;
+                    }
+                    let nb = (k1 - k0 + 1) as f64;
+                    let en = self.sigma[c].powi(2) * sw2 * nb;
+                    let snr = er / en.max(1e-300);
+                    cells.push(Cell {
+                        sensor: s.name.clone(),
+                        axle: j + 1,
+                        t_start: col.t[a],
+                        t_end: col.t[b - 1],
+                        band_hz: [lo, hi],
+                        snr,
+                        magnitude_error_db: 10.0 * (ey.max(1e-300) / ep.max(1e-300)).log10(),
+                        phase_error_deg: ci.atan2(cr).to_degrees(),
+                        significant: er > KAPPA * (en + PHI * PHI * ey),
+                    });
+                }
+            }
+        }
+        cells
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Hypothesis {
+    pub mechanism: String,
+    pub params: std::collections::BTreeMap<String, serde_json::Value>,
+    pub misfit_before: f64,
+    pub misfit_after: f64,
+    pub information_criterion: f64,
+    pub signature_score: f64,
+    pub evaluations: usize,
+    #[serde(skip)]
+    pub mech: Mechanism,
+}
+
+/// A candidate: a probe instance and how to fit from it.
+struct Candidate {
+    mech: Mechanism,
+}
+
+/// The parameter vector a fit moves (transformed), its step and box, and the map back.
+struct FitSpace {
+    x0: Vec<f64>,
+    step: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    max_evals: usize,
+    build: Box<dyn Fn(&[f64]) -> Mechanism + Sync>,
+}
+
+fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
+    let a = alpha.clamp(0.2, 5.0);
+    Some(match m.clone() {
+        Mechanism::None => return None,
+        Mechanism::HangingSleeper { sleeper, gap_m } => FitSpace {
+            x0: vec![gap_m * 1e3],
+            step: vec![0.4 * gap_m * 1e3],
+            lo: vec![0.0],
+            hi: vec![8.0],
+            max_evals: 12,
+            build: Box::new(move |x| Mechanism::HangingSleeper { sleeper, gap_m: x[0] * 1e-3 }),
+        },
+        Mechanism::SupportStiffness { x_m, length_m, factor } => {
+            let lf = factor.ln() * a;
+            FitSpace {
+                x0: vec![x_m, length_m.ln(), lf],
+                step: vec![0.6, 0.4, 0.4 * lf.abs().max(0.3)],
+                lo: vec![x_m - 4.0, 0.3f64.ln(), -3.5],
+                hi: vec![x_m + 4.0, 20f64.ln(), 3.5],
+                max_evals: 30,
+                build: Box::new(|x| Mechanism::SupportStiffness { x_m: x[0], length_m: x[1].exp(), factor: x[2].exp() }),
+            }
+        }
+        Mechanism::WheelFlat { wheel, length_m, first_contact_m } => FitSpace {
+            x0: vec![length_m * 1e3 * a.sqrt(), 0.0],
+            step: vec![15.0, 0.02],
+            lo: vec![0.0, -0.15],
+            hi: vec![200.0, 0.15],
+            max_evals: 22,
+            build: Box::new(move |x| Mechanism::WheelFlat {
+                wheel,
+                length_m: x[0] * 1e-3,
+                first_contact_m: first_contact_m + x[1],
+            }),
+        },
+        Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => FitSpace {
+            x0: vec![wavelength_m.ln(), amplitude_m * 1e6 * a, phase_m / wavelength_m],
+            step: vec![0.02, 0.3 * amplitude_m * 1e6 * a, 0.1],
+            lo: vec![0.01f64.ln(), 0.0, -1.0],
+            hi: vec![2f64.ln(), 3000.0, 2.0],
+            max_evals: 28,
+            build: Box::new(move |x| {
+                let l = x[0].exp();
+                Mechanism::Corrugation { wavelength_m: l, amplitude_m: x[1] * 1e-6, phase_m: (x[2] * l).rem_euclid(l) }
+            }),
+        },
+        Mechanism::DippedJoint { x_m, depth_m, length_m } => FitSpace {
+            x0: vec![x_m, depth_m * 1e3 * a, length_m.ln()],
+            step: vec![0.1, 0.3 * depth_m * 1e3 * a, 0.3],
+            lo: vec![x_m - 1.5, 0.0, 0.05f64.ln()],
+            hi: vec![x_m + 1.5, 30.0, 5f64.ln()],
+            max_evals: 30,
+            build: Box::new(|x| Mechanism::DippedJoint { x_m: x[0], depth_m: x[1] * 1e-3, length_m: x[2].exp() }),
+        },
+        Mechanism::PadStiffness { factor } => FitSpace {
+            x0: vec![factor.ln() * a],
+            step: vec![0.15],
+            lo: vec![-3.5],
+            hi: vec![3.5],
+            max_evals: 12,
+            build: Box::new(|x| Mechanism::PadStiffness { factor: x[0].exp() }),
+        },
+        Mechanism::BallastDamping { factor } => FitSpace {
+            x0: vec![factor.ln() * a],
+            step: vec![0.25],
+            lo: vec![-4.0],
+            hi: vec![3.5],
+            max_evals: 12,
+            build: Box::new(|x| Mechanism::BallastDamping { factor: x[0].exp() }),
+        },
+        Mechanism::SensorResonance { sensor, freq_hz, damping_ratio } => FitSpace {
+            x0: vec![freq_hz.ln(), damping_ratio.ln()],
+            step: vec![0.05, 0.4],
+            lo: vec![10f64.ln(), 0.005f64.ln()],
+            hi: vec![5000f64.ln(), 1f64.ln()],
+            max_evals: 60,
+            build: Box::new(move |x| Mechanism::SensorResonance {
+                sensor: sensor.clone(),
+                freq_hz: x[0].exp(),
+                damping_ratio: x[1].exp(),
+            }),
+        },
+        // discrete (held sleepers): fitted by enumeration instead
+        Mechanism::RailEndConstraint { .. } => return None,
+    })
+}
+
+/// Energy envelope of the residual above `f_lo` for acceleration channels, on a common grid.
+fn residual_spectrum(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], c: usize, fmin: f64, fmax: f64) -> (f64, f64) {
+    // periodogram peak of the residual over the analysed part: (frequency, peak / median)
+    let col = &ctx.rec.columns[c];
+    let (i0, i1) = ctx.range[c];
+    let fs = ctx.rec.sensors[c].sampling_rate_hz;
+    let r: Vec<f64> = (i0..i1).map(|i| col.y[i] - gains[c] * pred[c][i - i0]).collect();
+    let n = r.len();
+    let df = fs / n as f64;
+    let k0 = (fmin / df).ceil() as usize;
+    let k1 = ((fmax / df).floor() as usize).min(n / 2);
+    let mut best = (0.0, 0.0);
+    let mut all = Vec::new();
+    for k in k0..=k1 {
+        let (mut re, mut im) = (0.0, 0.0);
+        for m in 0..n {
+            let (s, co) = (-2.0 * PI * (k * m % n) as f64 / n as f64).sin_cos();
+            re += r[m] * co;
+            im += r[m] * s;
+        }
+        let p = re * re + im * im;
+        all.push(p);
+        if p > best.1 {
+            best = (k as f64 * df, p);
+        }
+    }
+    all.sort_by(|a, b| a.total_cmp(b));
+    let med = all.get(all.len() / 2).copied().unwrap_or(1.0).max(1e-300);
+    (best.0, best.1 / med)
+}
+
+/// Probe instances of each mechanism, placed from the locate step and the residual.
+fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -> Vec<Candidate> {
+    let rec = ctx.rec;
+    let sp = ctx.sc.track.sleeper_spacing;
+    let ns = if ctx.sc.track.sleeper_count > 0 { ctx.sc.track.sleeper_count } else { 1000 };
+    let mut out = Vec::new();
+    // sleepers near the sensors with significant low-band residual (else all sensors)
+    let mut sl: Vec<usize> = Vec::new();
+    for s in &rec.sensors {
+        let i = ((s.position_m / sp) - 0.5).round() as isize;
+        for d in -1..=1 {
+            let k = i + d;
+            if k >= 0 && (k as usize) < ns && !sl.contains(&(k as usize)) {
+                sl.push(k as usize);
+            }
+        }
+    }
+    sl.sort();
+    for &i in &sl {
+        out.push(Candidate { mech: Mechanism::HangingSleeper { sleeper: i, gap_m: 1.0e-3 } });
+    }
+    let xs: Vec<f64> = {
+        let mut v: Vec<f64> = rec.sensors.iter().map(|s| s.position_m).collect();
+        v.sort_by(|a, b| a.total_cmp(b));
+        v.dedup_by(|a, b| (*a - *b).abs() < 0.25);
+        v
+    };
+    for &x in &xs {
+        for f in [0.5, 2.0] {
+            out.push(Candidate { mech: Mechanism::SupportStiffness { x_m: x, length_m: 3.0, factor: f } });
+        }
+    }
+    // wheel flat: the largest high-band residual peak inside each wheel's passage window
+    let circ = 2.0 * PI * ctx.sc.vehicle.wheel_radius;
+    for j in 0..4 {
+        let mut best = (0.0, f64::NAN);
+        for (c, s) in rec.sensors.iter().enumerate() {
+            if !s.quantity.is_acceleration() && s.quantity != crate::sensors::Quantity::WheelForce {
+                continue;
+            }
+            let col = &rec.columns[c];
+            let (i0, i1) = ctx.range[c];
+            let tc = ctx.pass_time(j, s.position_m);
+            let half = 2.0 / ctx.speed;
+            let r: Vec<f64> = (i0..i1).map(|i| col.y[i] - gains[c] * pred[c][i - i0]).collect();
+            // high-pass by first differences
+            for i in 1..r.len() {
+                let t = col.t[i0 + i];
+                if (t - tc).abs() > half {
+                    continue;
+                }
+                let d = ((r[i] - r[i - 1]) / (ctx.sigma[c] + 1e-300)).abs();
+                if d > best.0 {
+                    best = (d, t);
+                }
+            }
+        }
+        if best.1.is_finite() {
+            let x_imp = ctx.wheel_x0[j] + ctx.speed * (best.1 - ctx.offset);
+            let mut fc = x_imp;
+            while fc - circ > ctx.wheel_x0[j] + 3.1 {
+                fc -= circ;
+            }
+            out.push(Candidate { mech: Mechanism::WheelFlat { wheel: j + 1, length_m: 0.05, first_contact_m: fc } });
+        }
+    }
+    // corrugation: the residual's spectral line in the accelerations
+    let mut line = (0.0, 0.0);
+    for (c, s) in rec.sensors.iter().enumerate() {
+        if s.quantity != crate::sensors::Quantity::RailAcceleration {
+            continue;
+        }
+        let top = SensorsFile::passband(s).min(2500.0);
+        let (f, q) = residual_spectrum(ctx, pred, gains, c, 60.0, top);
+        if q > line.1 {
+            line = (f, q);
+        }
+    }
+    if line.0 > 0.0 {
+        let l = (ctx.speed / line.0).clamp(0.011, 1.9);
+        for ph in [0.0, 0.25] {
+            out.push(Candidate { mech: Mechanism::Corrugation { wavelength_m: l, amplitude_m: 2.0e-5, phase_m: ph * l } });
+        }
+    }
+    // dipped joint: where the four axles' residual bursts line up
+    {
+        let mut env: Vec<(f64, f64)> = Vec::new();
+        for (c, s) in rec.sensors.iter().enumerate() {
+            let col = &rec.columns[c];
+            let (i0, i1) = ctx.range[c];
+            let mut acc = vec![0.0; 0];
+            for i in i0..i1 {
+                acc.push(((col.y[i] - gains[c] * pred[c][i - i0]) / ctx.sigma[c]).powi(2));
+            }
+            let _ = s;
+            // 20 ms bins
+            let b = (0.02 * rec.sensors[c].sampling_rate_hz) as usize;
+            for k in (0..acc.len()).step_by(b.max(1)) {
+                let e: f64 = acc[k..(k + b).min(acc.len())].iter().sum::<f64>() / b as f64;
+                env.push((col.t[i0 + k], e));
+            }
+        }
+        let score = |x: f64| -> f64 {
+            (0..4)
+                .map(|j| {
+                    let t = ctx.pass_time(j, x);
+                    env.iter().filter(|(te, _)| (te - t).abs() < 0.02).map(|(_, e)| e.ln_1p()).sum::<f64>()
+                })
+                .sum()
+        };
+        let c0 = site_centre(&rec.sensors);
+        let mut best = (f64::NEG_INFINITY, c0);
+        let mut x = c0 - 4.0;
+        while x <= c0 + 4.0 {
+            let s = score(x);
+            if s > best.0 {
+                best = (s, x);
+            }
+            x += 0.1;
+        }
+        out.push(Candidate { mech: Mechanism::DippedJoint { x_m: best.1, depth_m: 1.0e-3, length_m: 0.6 } });
+    }
+    for f in [0.6, 1.6] {
+        out.push(Candidate { mech: Mechanism::PadStiffness { factor: f } });
+    }
+    for f in [0.4, 2.5] {
+        out.push(Candidate { mech: Mechanism::BallastDamping { factor: f } });
+    }
+    // sensor resonance: per sensor with significant cells, the residual/prediction peak
+    for (c, s) in rec.sensors.iter().enumerate() {
+        if !cells.iter().any(|x| x.significant && x.sensor == s.name) {
+            continue;
+        }
+        let top = SensorsFile::passband(s) * 1.2;
+        let (f, _) = residual_spectrum(ctx, pred, gains, c, 20.0, top.min(0.45 * s.sampling_rate_hz));
+        if f > 0.0 {
+            out.push(Candidate {
+                mech: Mechanism::SensorResonance { sensor: s.name.clone(), freq_hz: f, damping_ratio: 0.05 },
+            });
+        }
+    }
+    for n in [6.0, 10.0, 14.0] {
+        out.push(Candidate { mech: Mechanism::RailEndConstraint { model_length_m: n * sp } });
+    }
+    let _ = held_sleepers;
+    out
+}
+
+/// Signature match of a probe: the fraction of the residual energy that the best multiple
+/// alpha of the probe's change explains, and alpha.
+fn signature(ctx: &Context, base: &[Vec<f64>], gains: &[f64], probe: &[Vec<f64>]) -> (f64, f64) {
+    let (mut rd, mut dd, mut rr) = (0.0, 0.0, 0.0);
+    for c in 0..base.len() {
+        let (i0, i1) = ctx.range[c];
+        let y = &ctx.rec.columns[c].y[i0..i1];
+        let w = 1.0 / ctx.rec_energy[c];
+        for i in 0..y.len() {
+            let r = y[i] - gains[c] * base[c][i];
+            let d = gains[c] * (probe[c][i] - base[c][i]);
+            rd += w * r * d;
+            dd += w * d * d;
+            rr += w * r * r;
+        }
+    }
+    if dd <= 0.0 || rr <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let alpha = rd / dd;
+    (if alpha > 0.0 { rd * rd / (dd * rr) } else { 0.0 }, alpha)
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis {
+    pub verdict: Verdict,
+    pub mismatches: Vec<Mismatch>,
+    pub hypotheses: Vec<Hypothesis>,
+    pub misfit_before: f64,
+    pub misfit_after: f64,
+    pub speed_km_h: f64,
+    pub time_offset_s: f64,
+    pub noise_misfit: f64,
+    pub model_floor: f64,
+    pub effective_samples: f64,
+    pub cells: Vec<Cell>,
+    pub forward_runs: usize,
+    #[serde(skip)]
+    pub explained_pred: Vec<Vec<f64>>,
+    #[serde(skip)]
+    pub base_pred: Vec<Vec<f64>>,
+    #[serde(skip)]
+    pub ranges: Vec<(usize, usize)>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Verdict {
+    pub mechanism: String,
+    pub params: std::collections::BTreeMap<String, serde_json::Value>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Mismatch {
+    pub sensor: String,
+    pub t_start: f64,
+    pub t_end: f64,
+    pub band_hz: [f64; 2],
+    pub axle: usize,
+    pub snr: f64,
+    pub magnitude_error_db: f64,
+    pub phase_error_deg: f64,
+}
+
+/// How many mechanisms are fitted after the signature ranking.
+pub const FIT_TOP: usize = 3;
+
+/// The whole diagnosis of one recording.
+pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
+    let ctx = Context::align(sc, rec, RUN)?;
+    let base = ctx.base_pred.clone();
+    let (m0, g0) = ctx.misfit(&base);
+    let cells = ctx.locate(&base, &g0);
+    let noise = ctx.noise_misfit();
+    let floor = ctx.model_floor()?;
+    let eps2 = noise * noise + floor * floor;
+    // effective independent samples: 2 x bandwidth x duration per channel
+    let n_eff: f64 = rec
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(c, s)| {
+            let (i0, i1) = ctx.range[c];
+            let t = (i1 - i0) as f64 / s.sampling_rate_hz;
+            2.0 * SensorsFile::passband(s) * t
+        })
+        .sum();
+    let ic = |m: f64, k: usize| n_eff * (m * m + eps2).ln() + k as f64 * n_eff.ln();
+    let mismatches: Vec<Mismatch> = cells
+        .iter()
+        .filter(|c| c.significant)
+        .map(|c| Mismatch {
+            sensor: c.sensor.clone(),
+            t_start: c.t_start,
+            t_end: c.t_end,
+            band_hz: c.band_hz,
+            axle: c.axle,
+            snr: c.snr,
+            magnitude_error_db: c.magnitude_error_db,
+            phase_error_deg: c.phase_error_deg,
+        })
+        .collect();
+    let mut runs = 3;
+    let none_ic = ic(m0, 0);
+    let mut hyps: Vec<Hypothesis> = Vec::new();
+    if !mismatches.is_empty() {
+        let cands = candidates(&ctx, &base, &g0, &cells);
+        let probes: Vec<Result<(f64, f64, f64)>> = cands
+            .par_iter()
+            .map(|c| {
+                let p = ctx.predict(&c.mech)?;
+                let (s, a) = signature(&ctx, &base, &g0, &p);
+                Ok((s, a, ctx.misfit(&p).0))
+            })
+            .collect();
+        runs += cands.len();
+        // best probe per mechanism
+        let mut best: Vec<(usize, f64, f64)> = Vec::new();
+        for (i, (c, p)) in cands.iter().zip(probes).enumerate() {
+            let (s, a, _m) = p?;
+            match best.iter_mut().find(|b| cands[b.0].mech.name() == c.mech.name()) {
+                Some(b) if s > b.1 => *b = (i, s, a),
+                Some(_) => {}
+                None => best.push((i, s, a)),
+            }
+        }
+        best.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let fitted: Vec<Result<Hypothesis>> = best
+            .par_iter()
+            .enumerate()
+            .map(|(rank, &(i, score, alpha))| {
+                let mech0 = cands[i].mech.clone();
+                if rank >= FIT_TOP {
+                    // ranked out: reported with its probe only
+                    return Ok(Hypothesis {
+                        mechanism: mech0.name().into(),
+                        params: mech0.params(),
+                        misfit_before: m0,
+                        misfit_after: f64::NAN,
+                        information_criterion: f64::NAN,
+                        signature_score: score,
+                        evaluations: 0,
+                        mech: mech0,
+                    });
+                }
+                let (mech, m, evals) = fit(&ctx, &mech0, alpha)?;
+                Ok(Hypothesis {
+                    mechanism: mech.name().into(),
+                    params: mech.params(),
+                    misfit_before: m0,
+                    misfit_after: m,
+                    information_criterion: ic(m, mech.n_params()),
+                    signature_score: score,
+                    evaluations: evals,
+                    mech,
+                })
+            })
+            .collect();
+        for h in fitted {
+            let h = h?;
+            if !matches!(h.mech, Mechanism::SensorResonance { .. }) {
+                runs += h.evaluations;
+            }
+            hyps.push(h);
+        }
+    }
+    let mut verdict = (Mechanism::None, m0, none_ic);
+    for h in &hyps {
+        if h.information_criterion.is_finite() && h.information_criterion < verdict.2 {
+            verdict = (h.mech.clone(), h.misfit_after, h.information_criterion);
+        }
+    }
+    hyps.sort_by(|a, b| {
+        let ka = if a.information_criterion.is_finite() { a.information_criterion } else { f64::MAX };
+        let kb = if b.information_criterion.is_finite() { b.information_criterion } else { f64::MAX };
+        ka.total_cmp(&kb)
+    });
+    let explained_pred = ctx.predict(&verdict.0)?;
+    Ok(Diagnosis {
+        verdict: Verdict { mechanism: verdict.0.name().into(), params: verdict.0.params() },
+        mismatches,
+        hypotheses: hyps,
+        misfit_before: m0,
+        misfit_after: verdict.1,
+        speed_km_h: ctx.speed * 3.6,
+        time_offset_s: ctx.offset,
+        noise_misfit: noise,
+        model_floor: floor,
+        effective_samples: n_eff,
+        cells,
+        forward_runs: runs,
+        explained_pred,
+        base_pred: base,
+        ranges: ctx.range.clone(),
+    })
+}
+
+/// Fits one mechanism from its probe: Nelder-Mead over its continuous parameters, or
+/// enumeration of the held sleepers for the rail-end constraint.
+fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, usize)> {
+    let eval = |m: &Mechanism| -> f64 {
+        match ctx.predict(m) {
+            Ok(p) => ctx.misfit(&p).0,
+            Err(_) => f64::MAX,
+        }
+    };
+    if let Mechanism::RailEndConstraint { .. } = m0 {
+        let sp = ctx.sc.track.sleeper_spacing;
+        let list: Vec<f64> = (4..=18).map(|n| n as f64 * sp).collect();
+        let vals: Vec<f64> = list
+            .par_iter()
+            .map(|&l| eval(&Mechanism::RailEndConstraint { model_length_m: l }))
+            .collect();
+        let mut b = 0;
+        for i in 1..vals.len() {
+            if vals[i] < vals[b] {
+                b = i;
+            }
+        }
+        return Ok((Mechanism::RailEndConstraint { model_length_m: list[b] }, vals[b], list.len()));
+    }
+    let Some(fs) = fit_space(m0, alpha) else {
+        return Ok((m0.clone(), eval(m0), 1));
+    };
+    let mut f = |x: &[f64]| eval(&(fs.build)(x));
+    let (x, v, n) = minimise(&mut f, &fs.x0, &fs.step, &fs.lo, &fs.hi, fs.max_evals, 1e-4);
+    Ok(((fs.build)(&x), v, n))
+}

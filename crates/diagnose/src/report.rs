@@ -1,0 +1,131 @@
+//! `OUT/diagnosis.json` and a self-contained `OUT/report.html` (PNG overlays embedded in
+//! base64, made with `record::plot`).
+
+use crate::analysis::Diagnosis;
+use crate::sensors::Recording;
+use crate::{DiagError, Result};
+use record::plot::{write_png, Panel, Series};
+use std::fmt::Write;
+use std::path::Path;
+
+fn base64(data: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(data.len() * 4 / 3 + 4);
+    for ch in data.chunks(3) {
+        let b = [ch[0], *ch.get(1).unwrap_or(&0), *ch.get(2).unwrap_or(&0)];
+        let n = ((b[0] as u32) << 16) | ((b[1] as u32) << 8) | b[2] as u32;
+        for i in 0..4 {
+            if i <= ch.len() {
+                s.push(T[((n >> (18 - 6 * i)) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+fn io(p: &Path, e: std::io::Error) -> DiagError {
+    DiagError::File { path: p.display().to_string(), reason: e.to_string() }
+}
+
+/// Writes both files into `out`.
+pub fn write(out: &Path, rec: &Recording, d: &Diagnosis, ranges: &[(usize, usize)]) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let jp = out.join("diagnosis.json");
+    std::fs::write(&jp, serde_json::to_string_pretty(d).map_err(|e| DiagError::Other(e.to_string()))?)
+        .map_err(|e| io(&jp, e))?;
+    // overlays
+    let mut panels = Vec::new();
+    for (c, s) in rec.sensors.iter().enumerate() {
+        let (i0, i1) = ranges[c];
+        let t: Vec<f64> = rec.columns[c].t[i0..i1].to_vec();
+        panels.push(
+            Panel::new(&s.name, "time (s)", s.quantity.unit())
+                .with(Series::new("recording", t.clone(), rec.columns[c].y[i0..i1].to_vec()))
+                .with(Series::new("baseline", t.clone(), d.base_pred[c].clone()))
+                .with(Series::new(&format!("explained ({})", d.verdict.mechanism), t, d.explained_pred[c].clone())),
+        );
+    }
+    let png = out.join("overlays.png");
+    write_png(&png, &panels, 1100, 260 * panels.len() as u32)?;
+    let bytes = std::fs::read(&png).map_err(|e| io(&png, e))?;
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>diagnosis</title><style>\
+         body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:2px 6px;font-size:12px}}\
+         .s{{background:#e55;color:#fff}}</style></head><body><h1>Diagnosis</h1>"
+    );
+    let _ = write!(
+        h,
+        "<h2>Verdict: {}</h2><p>params: <code>{}</code></p><p>misfit before {:.4}, after {:.4} (noise alone {:.4}, model resolution {:.4}); \
+         estimated speed {:.3} km/h, time offset {:.5} s; {} forward runs.</p>",
+        d.verdict.mechanism,
+        serde_json::to_string(&d.verdict.params).unwrap_or_default(),
+        d.misfit_before,
+        d.misfit_after,
+        d.noise_misfit,
+        d.model_floor,
+        d.speed_km_h,
+        d.time_offset_s,
+        d.forward_runs
+    );
+    h.push_str("<h2>Hypotheses (ranked by BIC)</h2><table><tr><th>mechanism</th><th>params</th><th>signature</th><th>misfit before</th><th>misfit after</th><th>BIC</th></tr>");
+    for x in &d.hypotheses {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td><code>{}</code></td><td>{:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{:.1}</td></tr>",
+            x.mechanism,
+            serde_json::to_string(&x.params).unwrap_or_default(),
+            x.signature_score,
+            x.misfit_before,
+            x.misfit_after,
+            x.information_criterion
+        );
+    }
+    h.push_str("</table><h2>Mismatch map (residual / noise energy; red = significant)</h2><table><tr><th>sensor</th><th>axle</th>");
+    for (lo, hi) in crate::analysis::BANDS {
+        let _ = write!(h, "<th>{lo:.0}-{hi:.0} Hz</th>");
+    }
+    h.push_str("</tr>");
+    for s in &rec.sensors {
+        for axle in 1..=4 {
+            let _ = write!(h, "<tr><td>{}</td><td>{axle}</td>", s.name);
+            for (lo, _) in crate::analysis::BANDS {
+                match d.cells.iter().find(|c| c.sensor == s.name && c.axle == axle && c.band_hz[0] == lo) {
+                    Some(c) => {
+                        let _ = write!(
+                            h,
+                            "<td class=\"{}\" title=\"mag {:.1} dB, phase {:.0} deg\">{:.1}</td>",
+                            if c.significant { "s" } else { "" },
+                            c.magnitude_error_db,
+                            c.phase_error_deg,
+                            c.snr
+                        );
+                    }
+                    None => h.push_str("<td>-</td>"),
+                }
+            }
+            h.push_str("</tr>");
+        }
+    }
+    let _ = write!(
+        h,
+        "</table><h2>Recording, baseline and explained simulation</h2><img alt=\"overlays\" src=\"data:image/png;base64,{}\"></body></html>",
+        base64(&bytes)
+    );
+    let hp = out.join("report.html");
+    std::fs::write(&hp, h).map_err(|e| io(&hp, e))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn base64_matches_rfc4648_examples() {
+        assert_eq!(super::base64(b"foobar"), "Zm9vYmFy");
+        assert_eq!(super::base64(b"fooba"), "Zm9vYmE=");
+        assert_eq!(super::base64(b"foob"), "Zm9vYg==");
+    }
+}
