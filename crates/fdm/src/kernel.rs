@@ -12,7 +12,7 @@
 //! each); the zone's corner forces are the mean of the two overlays, half the sum over the four
 //! triangles.
 
-use crate::material::{Elastic, MohrCoulomb, Stress};
+use crate::material::{Elastic, Hooke, MohrCoulomb, Stress};
 
 /// The four triangles, as corner indices of the zone: overlay A, then overlay B.
 pub const TRIANGLES: [[usize; 3]; 4] = [[0, 1, 2], [0, 2, 3], [0, 1, 3], [1, 2, 3]];
@@ -84,6 +84,7 @@ pub fn update_stress(
     s: &mut Stress,
     e: &TriRate,
     dt: f64,
+    h: &Hooke,
     el: &Elastic,
     mc: Option<&MohrCoulomb>,
     large_strain: bool,
@@ -96,7 +97,7 @@ pub fn update_stress(
         s[1] = syy + 2.0 * wdt * sxy;
         s[2] = sxy + wdt * (sxx - syy);
     }
-    let ds = el.increment([e[0] * dt, e[1] * dt, e[2] * dt]);
+    let ds = h.increment([e[0] * dt, e[1] * dt, e[2] * dt]);
     s[0] += ds[0];
     s[1] += ds[1];
     s[2] += ds[2];
@@ -114,15 +115,15 @@ pub fn update_stress(
 pub fn corner_forces(
     xc: &[[f64; 2]; 4],
     s: &[Stress; 4],
-    beta_rates: Option<(&[TriRate; 4], f64, &Elastic)>,
+    beta_rates: Option<(&[TriRate; 4], f64, &Hooke)>,
 ) -> [[f64; 2]; 4] {
     let mut f = [[0.0; 2]; 4];
     for (ti, &t) in TRIANGLES.iter().enumerate() {
         let (_, g) = tri_geometry(xc, t);
         let mut st = s[ti];
-        if let Some((rates, beta, el)) = beta_rates {
+        if let Some((rates, beta, h)) = beta_rates {
             let e = rates[ti];
-            let d = el.increment([beta * e[0], beta * e[1], beta * e[2]]);
+            let d = h.increment([beta * e[0], beta * e[1], beta * e[2]]);
             st[0] += d[0];
             st[1] += d[1];
             st[2] += d[2];

@@ -37,6 +37,16 @@ impl Elastic {
         self.k + 4.0 / 3.0 * self.g
     }
 
+    /// The plane-strain Hooke coefficients, computed once per zone and step by the kernels.
+    #[inline(always)]
+    pub fn hooke(&self) -> Hooke {
+        Hooke {
+            a1: self.k + 4.0 / 3.0 * self.g,
+            a2: self.k - 2.0 / 3.0 * self.g,
+            g2: 2.0 * self.g,
+        }
+    }
+
     /// Elastic stress increment for a plane-strain strain increment (Hooke's law):
     /// dsxx = a1 dexx + a2 deyy, dsyy = a2 dexx + a1 deyy, dszz = a2 (dexx + deyy),
     /// dsxy = 2 G dexy, with a1 = K + 4G/3, a2 = K - 2G/3.
@@ -49,6 +59,30 @@ impl Elastic {
             a2 * de[0] + a1 * de[1],
             2.0 * self.g * de[2],
             a2 * (de[0] + de[1]),
+        ]
+    }
+}
+
+/// Plane-strain Hooke coefficients a1 = K + 4G/3, a2 = K - 2G/3 and 2G (see [`Elastic::increment`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hooke {
+    /// K + 4G/3.
+    pub a1: f64,
+    /// K - 2G/3.
+    pub a2: f64,
+    /// 2G.
+    pub g2: f64,
+}
+
+impl Hooke {
+    /// The same increment as [`Elastic::increment`], bit for bit.
+    #[inline(always)]
+    pub fn increment(&self, de: [f64; 3]) -> Stress {
+        [
+            self.a1 * de[0] + self.a2 * de[1],
+            self.a2 * de[0] + self.a1 * de[1],
+            self.g2 * de[2],
+            self.a2 * (de[0] + de[1]),
         ]
     }
 }

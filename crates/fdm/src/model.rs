@@ -611,8 +611,9 @@ impl Model {
                 .enumerate()
                 .for_each(|(z, s)| {
                     let mc = pl.get(zp[z] as usize);
+                    let h = el[z].hooke();
                     for t in 0..4 {
-                        kernel::update_stress(&mut s[t], &rates[z][t], dt, &el[z], mc, large);
+                        kernel::update_stress(&mut s[t], &rates[z][t], dt, &h, &el[z], mc, large);
                     }
                 });
         }
@@ -633,11 +634,8 @@ impl Model {
                 .for_each(|(z, f)| {
                     let c = zones[z];
                     let xc = c.map(|n| geom[n as usize]);
-                    *f = kernel::corner_forces(
-                        &xc,
-                        &stress[z],
-                        beta.map(|b| (&rates[z], b, &el[z])),
-                    );
+                    let h = el[z].hooke();
+                    *f = kernel::corner_forces(&xc, &stress[z], beta.map(|b| (&rates[z], b, &h)));
                 });
         }
         self.gather_forces();
@@ -706,13 +704,14 @@ impl Model {
                     let vc = c.map(|n| v[n as usize]);
                     let r = kernel::strain_rates(&xc, &vc);
                     let mc = pl.get(zp[z] as usize);
+                    let h = el[z].hooke();
                     for t in 0..4 {
-                        kernel::update_stress(&mut s[t], &r[t], dt, &el[z], mc, large);
+                        kernel::update_stress(&mut s[t], &r[t], dt, &h, &el[z], mc, large);
                     }
                     // in large strain the forces use the same (start-of-step) geometry as the rates;
                     // recomputing it from the corner coordinates in registers costs fewer instructions
                     // than keeping it (callgrind: 1002 against 1045 per zone-step)
-                    *f = kernel::corner_forces(&xc, s, beta.map(|b| (&r, b, &el[z])));
+                    *f = kernel::corner_forces(&xc, s, beta.map(|b| (&r, b, &h)));
                 });
         }
         self.timers.zone_pass += t0.elapsed();
