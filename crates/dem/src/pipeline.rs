@@ -257,6 +257,8 @@ impl DemPipeline {
                 .zip(world.contacts.force.par_chunks_mut(clen))
                 .zip(self.acc.par_chunks_mut(nb.max(1)))
                 .enumerate()
+                // small lists in one task: the same chunks in the same order, no wake-ups
+                .with_min_len(if nc < 4 * params.min_chunk { CHUNKS } else { 1 })
                 .for_each(|(ci, ((cs, fs), acc))| {
                     let (lo, hi) = ranges[ci];
                     acc[lo..hi].fill([0.0; 3]);

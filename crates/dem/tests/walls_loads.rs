@@ -1,0 +1,138 @@
+//! Servo walls, prescribed motion and moving wheel loads.
+
+use dem::{DemPipeline, DemWorld, Material, Motion, MovingLoad, StepParams, WallMotion, Wheel};
+
+/// A servo-controlled lid on a column of three disks in a frictionless channel reaches its
+/// target stress: the force on the lid over its area equals the target within 1 %.
+#[test]
+fn servo_wall_holds_target_stress() {
+    let mut w = DemWorld::new();
+    let m = w
+        .add_material(Material {
+            friction: 0.0,
+            damping_normal: 0.5,
+            damping_shear: 0.5,
+            ..Material::ballast()
+        })
+        .unwrap();
+    for k in 0..3 {
+        w.add_disk(
+            [0.0, 0.005 + 0.01 * k as f64],
+            0.005,
+            m,
+            1.0,
+            Motion::free(),
+        )
+        .unwrap();
+    }
+    w.add_wall(
+        [-0.05, 0.0],
+        [0.05, 0.0],
+        3e8,
+        3e8,
+        0.0,
+        [0.5, 0.5],
+        WallMotion::Fixed,
+    )
+    .unwrap();
+    for x in [-0.005, 0.005] {
+        w.add_wall(
+            [x, -0.01],
+            [x, 0.05],
+            3e8,
+            3e8,
+            0.0,
+            [0.5, 0.5],
+            WallMotion::Fixed,
+        )
+        .unwrap();
+    }
+    let (len, t) = (0.02, 1.0);
+    let target = 2e5; // Pa: 4 kN on 0.02 m x 1 m
+    let lid = w
+        .add_wall(
+            [0.01, 0.0302],
+            [-0.01, 0.0302],
+            3e8,
+            3e8,
+            0.0,
+            // no dashpot on the servo wall: its own speed would feed back through it
+            [0.0, 0.0],
+            WallMotion::Servo {
+                target,
+                direction: [0.0, -1.0],
+                area: len * t,
+                alpha: 0.5,
+                max_speed: 0.05,
+            },
+        )
+        .unwrap();
+    let p = StepParams {
+        dt: 1e-6,
+        gravity: [0.0, 0.0],
+        local_damping: 0.7,
+        ..StepParams::default()
+    };
+    let mut pipe = DemPipeline::new();
+    for _ in 0..100_000 {
+        pipe.step(&p, &mut w).unwrap();
+    }
+    let sigma = w.walls.force[lid.0 as usize][1] / (len * t);
+    assert!(
+        (sigma - target).abs() / target < 0.01,
+        "servo stress {sigma} Pa vs {target} Pa"
+    );
+}
+
+/// A velocity-controlled body keeps its prescribed velocity whatever the forces.
+#[test]
+fn velocity_controlled_body_moves_as_prescribed() {
+    let mut w = DemWorld::new();
+    let m = w.add_material(Material::ballast()).unwrap();
+    let b = w
+        .add_disk([0.0, 0.0], 0.005, m, 1.0, Motion::velocity([0.1, -0.2]))
+        .unwrap();
+    w.set_applied_force(b, [1e3, 1e3]);
+    let p = StepParams {
+        dt: 1e-5,
+        ..StepParams::default()
+    };
+    let mut pipe = DemPipeline::new();
+    for _ in 0..1000 {
+        pipe.step(&p, &mut w).unwrap();
+    }
+    let x = w.bodies.pos[b.0 as usize];
+    assert!(
+        (x[0] - 0.001).abs() < 1e-12 && (x[1] + 0.002).abs() < 1e-12,
+        "{x:?}"
+    );
+}
+
+/// A wheel between two rail disks splits its force linearly: at a quarter of the way from
+/// disk 1 to disk 2, 3/4 of the force on disk 1 and 1/4 on disk 2 (paper 2.4).
+#[test]
+fn moving_load_splits_linearly_between_rail_disks() {
+    let mut w = DemWorld::new();
+    let ids = dem::verify::rail(&mut w, 5, 0.0).unwrap();
+    let ml = MovingLoad {
+        rail: ids.clone(),
+        x0: 0.15,
+        speed: 1.0,
+        wheels: vec![Wheel {
+            offset: 0.0,
+            times: vec![0.0, 1.0],
+            forces: vec![1e5, 1e5],
+        }],
+    };
+    ml.validate(&w, "moving_load").unwrap();
+    let mut loads = vec![[0.0; 2]; w.bodies.len()];
+    ml.apply(&w, 0.0375, &mut loads); // x = 0.1875: a quarter of the way from 0.15 to 0.30
+    assert!((loads[1][1] + 0.75e5).abs() < 1e-6, "{:?}", loads);
+    assert!((loads[2][1] + 0.25e5).abs() < 1e-6, "{:?}", loads);
+    let total: f64 = loads.iter().map(|l| l[1]).sum();
+    assert!((total + 1e5).abs() < 1e-6);
+    // off the rail: nothing
+    let mut loads = vec![[0.0; 2]; w.bodies.len()];
+    ml.apply(&w, 10.0, &mut loads);
+    assert!(loads.iter().all(|l| l[1] == 0.0));
+}
