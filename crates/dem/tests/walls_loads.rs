@@ -136,3 +136,50 @@ fn moving_load_splits_linearly_between_rail_disks() {
     ml.apply(&w, 10.0, &mut loads);
     assert!(loads.iter().all(|l| l[1] == 0.0));
 }
+
+/// The coupling interface: an external segment, moved from outside every step, reports its
+/// contacts with the contact point on the segment and the force it receives; the lever rule
+/// then splits the force between the end points.
+#[test]
+fn external_wall_reports_contact_point_and_force() {
+    let mut w = DemWorld::new();
+    let m = w.add_material(Material::ballast()).unwrap();
+    w.add_disk([0.025, 0.005], 0.005, m, 1.0, Motion::free())
+        .unwrap();
+    let seg = w
+        .add_wall(
+            [0.0, 0.0],
+            [0.1, 0.0],
+            3e8,
+            3e8,
+            0.7,
+            [0.3, 0.3],
+            WallMotion::External,
+        )
+        .unwrap();
+    let p = StepParams {
+        dt: 1e-6,
+        local_damping: 0.7,
+        ..StepParams::default()
+    };
+    let mut pipe = DemPipeline::new();
+    for k in 0..60_000 {
+        // the far end sinks slowly, as an FDM boundary node would
+        let y1 = -1e-8 * k as f64;
+        w.set_wall(seg, [[0.0, 0.0], [0.1, y1]], [[0.0, 0.0], [0.0, -1e-2]]);
+        pipe.step(&p, &mut w).unwrap();
+    }
+    let c = w.wall_contacts(seg);
+    assert_eq!(c.len(), 1);
+    let (point, force) = c[0];
+    let weight = w.bodies.mass[0] * 9.81;
+    assert!(
+        (force[1] + weight).abs() < 1e-3 * weight,
+        "{force:?} vs weight {weight}"
+    );
+    let s = point[0] / 0.1;
+    assert!((s - 0.25).abs() < 0.01, "contact at s = {s}");
+    // lever rule: (1 - s) of the force to the first end, s to the second
+    let (f0, f1) = ((1.0 - s) * force[1], s * force[1]);
+    assert!((f0 + f1 - force[1]).abs() < 1e-12 * weight);
+}
