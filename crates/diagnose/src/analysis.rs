@@ -208,7 +208,9 @@ impl<'a> Context<'a> {
         // noise floor from the quiet part: before the front wheel is 4 m from the sensor
         for (c, s) in rec.sensors.iter().enumerate() {
             let col = &rec.columns[c];
-            let tq = offset + (s.position_m - 4.0 - wheel_x0[0]) / speed;
+            // before the run starts (the recording's lead-in) or its first 20 ms
+            let tq = offset + 0.02;
+            let _ = (s, wheel_x0);
             let q: Vec<f64> = col.t.iter().zip(&col.y).filter(|(t, _)| **t < tq).map(|(_, y)| *y).collect();
             let sigma = if q.len() >= 30 {
                 let m = q.iter().sum::<f64>() / q.len() as f64;
@@ -282,6 +284,17 @@ impl<'a> Context<'a> {
         (e / self.sigma.len() as f64).sqrt()
     }
 
+    /// Per-channel normalised misfits (squared terms before the mean).
+    pub fn channel_terms(&self, pred: &[Vec<f64>]) -> Vec<f64> {
+        (0..pred.len())
+            .map(|c| {
+                let (i0, i1) = self.range[c];
+                let y = &self.rec.columns[c].y[i0..i1];
+                (y.iter().zip(&pred[c]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / self.rec_energy[c]).sqrt()
+            })
+            .collect()
+    }
+
     /// The misfit the run model's discretisation alone leaves against the finer model.
     pub fn model_floor(&self) -> Result<f64> {
         let fine = simulate(self.sc, self.speed, &Mechanism::None, &self.rec.sensors, &CASE)?;
@@ -300,6 +313,10 @@ impl<'a> Context<'a> {
         for c in 0..pf.len() {
             let r: f64 = pf[c].iter().zip(&self.base_pred[c]).map(|(a, b)| (a - b).powi(2)).sum();
             e += r / self.rec_energy[c];
+            if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+                eprintln!("floor {} {:.4} noise {:.4}", self.rec.sensors[c].name, (r / self.rec_energy[c]).sqrt(),
+                    ((self.range[c].1 - self.range[c].0) as f64 * self.sigma[c].powi(2) / self.rec_energy[c]).sqrt());
+            }
         }
         Ok((e / pf.len() as f64).sqrt())
     }
@@ -447,7 +464,7 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
         },
         Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => FitSpace {
             x0: vec![wavelength_m.ln(), amplitude_m * 1e6 * a, phase_m / wavelength_m],
-            step: vec![0.02, 0.3 * amplitude_m * 1e6 * a, 0.1],
+            step: vec![0.003, 0.3 * amplitude_m * 1e6 * a, 0.1],
             lo: vec![0.01f64.ln(), 0.0, -1.0],
             hi: vec![2f64.ln(), 3000.0, 2.0],
             max_evals: 28,
@@ -497,35 +514,104 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
     })
 }
 
-/// Energy envelope of the residual above `f_lo` for acceleration channels, on a common grid.
-fn residual_spectrum(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], c: usize, fmin: f64, fmax: f64) -> (f64, f64) {
-    // periodogram peak of the residual over the analysed part: (frequency, peak / median)
+fn power_at(x: &[f64], fs: f64, f: f64) -> f64 {
+    let (mut re, mut im) = (0.0, 0.0);
+    let w = 2.0 * PI * f / fs;
+    for (m, v) in x.iter().enumerate() {
+        let (sn, cs) = (w * m as f64).sin_cos();
+        re += v * cs;
+        im += v * sn;
+    }
+    re * re + im * im
+}
+
+/// Frequency of the strongest line of the residual of channel c, summed coherently over the
+/// four axle windows (each referenced to its passage time): (frequency, power).
+fn coherent_line(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], c: usize, fmin: f64, fmax: f64) -> (f64, f64) {
+    let col = &ctx.rec.columns[c];
+    let (i0, i1) = ctx.range[c];
+    let s = &ctx.rec.sensors[c];
+    let half = WINDOW_HALF_M / ctx.speed;
+    let mut wins: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    for j in 0..4 {
+        let tc = ctx.pass_time(j, s.position_m);
+        let a = col.t.partition_point(|&t| t < tc - half).max(i0);
+        let b = col.t.partition_point(|&t| t < tc + half).min(i1);
+        if b < a + 16 {
+            continue;
+        }
+        let n = b - a;
+        let tau: Vec<f64> = (a..b).map(|i| col.t[i] - tc).collect();
+        let r: Vec<f64> = (a..b)
+            .enumerate()
+            .map(|(k, i)| {
+                let w = 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos();
+                w * (col.y[i] - gains[c] * pred[c][i - i0])
+            })
+            .collect();
+        wins.push((tau, r));
+    }
+    let power = |f: f64| -> f64 {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (tau, r) in &wins {
+            for (t, v) in tau.iter().zip(r) {
+                let (sn, cs) = (2.0 * PI * f * t).sin_cos();
+                re += v * cs;
+                im -= v * sn;
+            }
+        }
+        re * re + im * im
+    };
+    let mut best = (0.0, 0.0);
+    let mut f = fmin;
+    while f <= fmax {
+        let p = power(f);
+        if p > best.1 {
+            best = (f, p);
+        }
+        f += 1.0;
+    }
+    let f0 = best.0;
+    for j in -40..=40 {
+        let fj = f0 + j as f64 * 0.025;
+        let p = power(fj);
+        if p > best.1 {
+            best = (fj, p);
+        }
+    }
+    best
+}
+
+/// Peak of the ratio of the recording's to the prediction's power spectrum (smoothed over
+/// about 30 Hz) of channel c in [fmin, fmax]: a resonance in the sensor's chain.
+fn ratio_peak(ctx: &Context, pred: &[Vec<f64>], c: usize, fmin: f64, fmax: f64) -> f64 {
     let col = &ctx.rec.columns[c];
     let (i0, i1) = ctx.range[c];
     let fs = ctx.rec.sensors[c].sampling_rate_hz;
-    let r: Vec<f64> = (i0..i1).map(|i| col.y[i] - gains[c] * pred[c][i - i0]).collect();
-    let n = r.len();
+    let y = &col.y[i0..i1];
+    let p = &pred[c];
+    let n = y.len();
     let df = fs / n as f64;
     let k0 = (fmin / df).ceil() as usize;
     let k1 = ((fmax / df).floor() as usize).min(n / 2);
-    let mut best = (0.0, 0.0);
-    let mut all = Vec::new();
-    for k in k0..=k1 {
-        let (mut re, mut im) = (0.0, 0.0);
-        for m in 0..n {
-            let (s, co) = (-2.0 * PI * (k * m % n) as f64 / n as f64).sin_cos();
-            re += r[m] * co;
-            im += r[m] * s;
-        }
-        let p = re * re + im * im;
-        all.push(p);
-        if p > best.1 {
-            best = (k as f64 * df, p);
+    let py: Vec<f64> = (k0..=k1).map(|k| power_at(y, fs, k as f64 * df)).collect();
+    let pp: Vec<f64> = (k0..=k1).map(|k| power_at(p, fs, k as f64 * df)).collect();
+    let h = ((15.0 / df).round() as usize).max(1);
+    // white noise puts n sigma^2 in every periodogram bin: remove it from the recording and
+    // add it to the prediction, so that bins the noise dominates do not make a peak
+    let nb = n as f64 * ctx.sigma[c].powi(2);
+    let mut best = (0.0, fmin);
+    for i in 0..py.len() {
+        let a = i.saturating_sub(h);
+        let b = (i + h + 1).min(py.len());
+        let (sy, sp): (f64, f64) = (py[a..b].iter().sum(), pp[a..b].iter().sum());
+        let m = (b - a) as f64 * nb;
+        let r = (sy - m) / (sp + m).max(1e-300);
+        if r > best.0 {
+            best = (r, (k0 + i) as f64 * df);
         }
     }
-    all.sort_by(|a, b| a.total_cmp(b));
-    let med = all.get(all.len() / 2).copied().unwrap_or(1.0).max(1e-300);
-    (best.0, best.1 / med)
+    best.1
 }
 
 /// Probe instances of each mechanism, placed from the locate step and the residual.
@@ -594,16 +680,17 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             out.push(Candidate { mech: Mechanism::WheelFlat { wheel: j + 1, length_m: 0.05, first_contact_m: fc } });
         }
     }
-    // corrugation: the residual's spectral line in the accelerations
+    // corrugation: every axle rolls over the same rail near the sensor, so the residual line
+    // is coherent across the axle windows when each is referenced to its own passage time
     let mut line = (0.0, 0.0);
     for (c, s) in rec.sensors.iter().enumerate() {
         if s.quantity != crate::sensors::Quantity::RailAcceleration {
             continue;
         }
         let top = SensorsFile::passband(s).min(2500.0);
-        let (f, q) = residual_spectrum(ctx, pred, gains, c, 60.0, top);
-        if q > line.1 {
-            line = (f, q);
+        let f = coherent_line(ctx, pred, gains, c, 60.0, top);
+        if f.1 > line.1 {
+            line = f;
         }
     }
     if line.0 > 0.0 {
@@ -662,7 +749,7 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             continue;
         }
         let top = SensorsFile::passband(s) * 1.2;
-        let (f, _) = residual_spectrum(ctx, pred, gains, c, 20.0, top.min(0.45 * s.sampling_rate_hz));
+        let f = ratio_peak(ctx, pred, c, 20.0, top.min(0.45 * s.sampling_rate_hz));
         if f > 0.0 {
             out.push(Candidate {
                 mech: Mechanism::SensorResonance { sensor: s.name.clone(), freq_hz: f, damping_ratio: 0.05 },
@@ -697,6 +784,60 @@ fn signature(ctx: &Context, base: &[Vec<f64>], gains: &[f64], probe: &[Vec<f64>]
     }
     let alpha = rd / dd;
     (if alpha > 0.0 { rd * rd / (dd * rr) } else { 0.0 }, alpha)
+}
+
+/// Signature with a time lag: the probe's change shifted by `lag` (recording later by lag),
+/// scanned over +-max_lag in `step`; returns (score, alpha, lag) at the best lag.
+fn signature_lag(ctx: &Context, base: &[Vec<f64>], gains: &[f64], probe: &[Vec<f64>], max_lag: f64, step: f64) -> (f64, f64, f64) {
+    let nl = (max_lag / step).round() as isize;
+    let mut best = (0.0, 0.0, 0.0);
+    let d: Vec<Vec<f64>> = (0..base.len()).map(|c| probe[c].iter().zip(&base[c]).map(|(p, b)| gains[c] * (p - b)).collect()).collect();
+    for l in -nl..=nl {
+        let lag = l as f64 * step;
+        let (mut rd, mut dd, mut rr) = (0.0, 0.0, 0.0);
+        for c in 0..base.len() {
+            let (i0, i1) = ctx.range[c];
+            let y = &ctx.rec.columns[c].y[i0..i1];
+            let fs = ctx.rec.sensors[c].sampling_rate_hz;
+            let w = 1.0 / ctx.rec_energy[c];
+            let sh = lag * fs;
+            let n = y.len();
+            for i in 0..n {
+                let u = i as f64 - sh;
+                if u < 0.0 || u >= (n - 1) as f64 {
+                    continue;
+                }
+                let k = u.floor() as usize;
+                let f = u - k as f64;
+                let dv = d[c][k] + f * (d[c][k + 1] - d[c][k]);
+                let r = y[i] - gains[c] * base[c][i];
+                rd += w * r * dv;
+                dd += w * dv * dv;
+                rr += w * r * r;
+            }
+        }
+        if dd > 0.0 && rr > 0.0 && rd > 0.0 {
+            let sc = rd * rd / (dd * rr);
+            if sc > best.0 {
+                best = (sc, rd / dd, lag);
+            }
+        }
+    }
+    best
+}
+
+/// Moves a mechanism's position by `dx` along the track (a lag of dx / v).
+fn shifted(m: &Mechanism, dx: f64) -> Mechanism {
+    match m.clone() {
+        Mechanism::WheelFlat { wheel, length_m, first_contact_m } => Mechanism::WheelFlat { wheel, length_m, first_contact_m: first_contact_m + dx },
+        Mechanism::DippedJoint { x_m, depth_m, length_m } => Mechanism::DippedJoint { x_m: x_m + dx, depth_m, length_m },
+        Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => Mechanism::Corrugation {
+            wavelength_m,
+            amplitude_m,
+            phase_m: (phase_m + dx).rem_euclid(wavelength_m),
+        },
+        m => m,
+    }
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -739,7 +880,8 @@ pub struct Mismatch {
     pub phase_error_deg: f64,
 }
 
-/// How many mechanisms are fitted after the signature ranking.
+/// How many mechanisms are fitted after the signature ranking (a sensor resonance, which
+/// needs no forward run, is fitted whatever its rank).
 pub const FIT_TOP: usize = 3;
 
 /// The whole diagnosis of one recording.
@@ -751,17 +893,9 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     let noise = ctx.noise_misfit();
     let floor = ctx.model_floor()?;
     let eps2 = noise * noise + floor * floor;
-    // effective independent samples: 2 x bandwidth x duration per channel
-    let n_eff: f64 = rec
-        .sensors
-        .iter()
-        .enumerate()
-        .map(|(c, s)| {
-            let (i0, i1) = ctx.range[c];
-            let t = (i1 - i0) as f64 / s.sampling_rate_hz;
-            2.0 * SensorsFile::passband(s) * t
-        })
-        .sum();
+    // the residual is dominated by structured (model) error, correlated within a
+    // time-frequency cell: the locate cells are the independent data of the criterion
+    let n_eff = cells.len().max(1) as f64;
     let ic = |m: f64, k: usize| n_eff * (m * m + eps2).ln() + k as f64 * n_eff.ln();
     let mismatches: Vec<Mismatch> = cells
         .iter()
@@ -782,32 +916,52 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     let mut hyps: Vec<Hypothesis> = Vec::new();
     if !mismatches.is_empty() {
         let cands = candidates(&ctx, &base, &g0, &cells);
-        let probes: Vec<Result<(f64, f64, f64)>> = cands
+        let probes: Vec<Result<(f64, f64, Mechanism)>> = cands
             .par_iter()
             .map(|c| {
                 let p = ctx.predict(&c.mech)?;
-                let (s, a) = signature(&ctx, &base, &g0, &p);
-                Ok((s, a, ctx.misfit(&p).0))
+                let lag = match c.mech {
+                    Mechanism::WheelFlat { .. } => Some((0.012, 5e-5)),
+                    Mechanism::DippedJoint { .. } => Some((0.03, 1e-4)),
+                    Mechanism::Corrugation { wavelength_m, .. } => Some((0.5 * wavelength_m / ctx.speed, 2e-5)),
+                    _ => None,
+                };
+                Ok(match lag {
+                    Some((ml, st)) => {
+                        let (s, a, l) = signature_lag(&ctx, &base, &g0, &p, ml, st);
+                        (s, a, shifted(&c.mech, l * ctx.speed))
+                    }
+                    None => {
+                        let (s, a) = signature(&ctx, &base, &g0, &p);
+                        (s, a, c.mech.clone())
+                    }
+                })
             })
             .collect();
         runs += cands.len();
         // best probe per mechanism
-        let mut best: Vec<(usize, f64, f64)> = Vec::new();
-        for (i, (c, p)) in cands.iter().zip(probes).enumerate() {
-            let (s, a, _m) = p?;
-            match best.iter_mut().find(|b| cands[b.0].mech.name() == c.mech.name()) {
-                Some(b) if s > b.1 => *b = (i, s, a),
+        let mut best: Vec<(Mechanism, f64, f64)> = Vec::new();
+        for (c, p) in cands.iter().zip(probes) {
+            let (s, a, m) = p?;
+            if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+                eprintln!("probe {:?} score {s:.4} alpha {a:.3}", m);
+            }
+            match best.iter_mut().find(|b| b.0.name() == c.mech.name()) {
+                Some(b) if s > b.1 => *b = (m, s, a),
                 Some(_) => {}
-                None => best.push((i, s, a)),
+                None => best.push((m, s, a)),
             }
         }
         best.sort_by(|a, b| b.1.total_cmp(&a.1));
         let fitted: Vec<Result<Hypothesis>> = best
             .par_iter()
             .enumerate()
-            .map(|(rank, &(i, score, alpha))| {
-                let mech0 = cands[i].mech.clone();
-                if rank >= FIT_TOP {
+            .map(|(rank, (m, score, alpha))| {
+                let (score, alpha) = (*score, *alpha);
+                let mech0 = m.clone();
+                // a sensor resonance needs no forward run: always fitted
+                let cheap = matches!(mech0, Mechanism::SensorResonance { .. });
+                if rank >= FIT_TOP && !cheap {
                     // ranked out: reported with its probe only
                     return Ok(Hypothesis {
                         mechanism: mech0.name().into(),

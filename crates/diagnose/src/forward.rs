@@ -23,7 +23,7 @@ pub struct Fidelity {
 /// What `diagnose run` uses: 0.4 m modal half wavelength (116 modes on the paper track),
 /// the automatic step, 10 kHz output.
 pub const RUN: Fidelity = Fidelity {
-    mode_half_wavelength: 0.4,
+    mode_half_wavelength: 0.3,
     dt_factor: 1.0,
     output_interval: 1e-4,
 };
@@ -31,7 +31,7 @@ pub const RUN: Fidelity = Fidelity {
 /// What `make-case` uses: 0.2 m (231 modes), half the step, 20 kHz output, so that the
 /// diagnosis never fits its own discretisation.
 pub const CASE: Fidelity = Fidelity {
-    mode_half_wavelength: 0.2,
+    mode_half_wavelength: 0.15,
     dt_factor: 0.5,
     output_interval: 5e-5,
 };
