@@ -11,6 +11,8 @@
 //! builder turns a stone into a bonded cluster ([`Stone::touching_pairs`]) or a rigid clump
 //! (disks + [`Stone::mass_per_thickness`] + [`Stone::inertia_per_thickness`]) in a few lines.
 
+pub mod bed;
+pub mod calibrate;
 pub mod contour;
 pub mod error;
 pub mod fill;
@@ -18,11 +20,14 @@ pub mod geom;
 pub mod grading;
 pub mod image;
 pub mod library;
+pub mod pack;
 pub mod rng;
 pub mod shapes;
+pub mod shear;
 pub mod simplify;
 pub mod sleeper;
 pub mod verification;
+pub mod verify_dem;
 
 pub use error::BallastError;
 pub use fill::{Disk, FillQuality, FillSpec};

@@ -1,0 +1,524 @@
+//! Packing a box of ballast (issue 6): stones selected to a grading, deposited under gravity
+//! at random (seeded) orientations, then compacted by cyclic plate loading until the bulk
+//! density reaches its target; optionally sleepers and fasteners placed on the bed (paper
+//! Figs. 6-7).
+//!
+//! **Density definition.** The region measured is the box between its side walls, from the
+//! floor (y = 0) to the compacting plate (y = h): bulk density rho_b = sum m / (W h t), with m
+//! the DEM mass of every stone (all are in the region; the disks' density makes each stone's
+//! DEM mass its rock's, see `bed`), and porosity n = 1 - sum A_outline / (W h), so that
+//! rho_b = rho_rock (1 - n) with rho_rock = 2600 kg/m^3 (Table 1).
+
+use crate::bed::{
+    add_sleepers, add_stones, mean_speed, time_step, Bed, BedStone, DemSpec, PlacedSleeper,
+};
+use crate::error::BallastError;
+use crate::fill::FillSpec;
+use crate::geom::P2;
+use crate::grading::{select_by, GradingScenario};
+use dem::{DemPipeline, DemWorld, Material, StepParams, WallMotion};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+fn d_df() -> f64 {
+    0.1
+}
+fn d_ld() -> f64 {
+    0.3
+}
+fn d_settle() -> f64 {
+    0.02
+}
+fn d_tmax() -> f64 {
+    1.5
+}
+fn d_stress() -> [f64; 2] {
+    [5.0, 50.0]
+}
+fn d_cycles() -> usize {
+    8
+}
+fn d_ct() -> f64 {
+    0.02
+}
+fn d_sp() -> f64 {
+    0.6
+}
+
+/// `[pack]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PackToml {
+    /// Bulk density to reach (kg/m^3): paper about 1800 (layer), 1850 (shear box).
+    pub target_density_kg_m3: f64,
+    /// Friction during deposition (a lower value deposits denser; restored for compaction).
+    #[serde(default = "d_df")]
+    pub deposit_friction: f64,
+    /// Friction during the load cycles (default: the DEM's); restored afterwards, for a
+    /// final half cycle at the low stress. Lowering inter-particle friction while compacting is
+    /// the usual DEM way to reach a dense state (it stands in for vibration).
+    #[serde(default)]
+    pub compaction_friction: Option<f64>,
+    /// PFC local damping during deposition and compaction (quasi-static process).
+    #[serde(default = "d_ld")]
+    pub local_damping: f64,
+    /// Deposition ends when the mean body speed is below this (m/s)...
+    #[serde(default = "d_settle")]
+    pub settle_speed_m_s: f64,
+    /// ...or after this simulated time (s).
+    #[serde(default = "d_tmax")]
+    pub max_settle_time_s: f64,
+    /// Cyclic plate loading between these stresses (kPa).
+    #[serde(default = "d_stress")]
+    pub plate_stress_kpa: [f64; 2],
+    /// Largest number of load cycles (compaction stops as soon as the target is reached).
+    #[serde(default = "d_cycles")]
+    pub max_cycles: usize,
+    /// Duration of one load cycle (s).
+    #[serde(default = "d_ct")]
+    pub cycle_time_s: f64,
+}
+
+/// `[sleepers]`: placed on the compacted bed.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SleepersToml {
+    pub count: usize,
+    #[serde(default = "d_sp")]
+    pub spacing_m: f64,
+    /// Settling time under gravity after placing (s).
+    #[serde(default = "d_ct")]
+    pub settle_time_s: f64,
+}
+
+/// A packing scenario.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PackScenario {
+    /// Grading scenario (relative to this file): grading, region, seed.
+    pub grading_file: PathBuf,
+    #[serde(default)]
+    pub dem: DemSpec,
+    pub pack: PackToml,
+    #[serde(default)]
+    pub sleepers: Option<SleepersToml>,
+    #[serde(skip)]
+    pub grading: Option<GradingScenario>,
+}
+
+impl PackScenario {
+    pub fn from_file(path: &Path) -> Result<PackScenario, BallastError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BallastError::io(path, e))?;
+        let mut s: PackScenario = toml::from_str(&text).map_err(|e| BallastError::Scenario {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let gp = path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&s.grading_file);
+        s.grading = Some(GradingScenario::from_file(&gp)?);
+        s.validate()?;
+        Ok(s)
+    }
+
+    pub fn validate(&self) -> Result<(), BallastError> {
+        self.dem.validate("dem")?;
+        let p = &self.pack;
+        let g = self.grading.as_ref().expect("grading loaded");
+        let rho = g.selection.particle_density_kg_m3;
+        if !(p.target_density_kg_m3 > 0.0 && p.target_density_kg_m3 < rho) {
+            return Err(BallastError::invalid(
+                "pack.target_density_kg_m3",
+                p.target_density_kg_m3,
+                &format!("must be in (0, particle density {rho})"),
+            ));
+        }
+        let chk = |k: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(BallastError::invalid(
+                    &format!("pack.{k}"),
+                    v,
+                    &format!("must be in [{lo}, {hi}]"),
+                ))
+            }
+        };
+        chk("deposit_friction", p.deposit_friction, 0.0, 10.0)?;
+        if let Some(f) = p.compaction_friction {
+            chk("compaction_friction", f, 0.0, 10.0)?;
+        }
+        chk("local_damping", p.local_damping, 0.0, 0.99)?;
+        chk("settle_speed_m_s", p.settle_speed_m_s, 1e-6, 10.0)?;
+        chk("max_settle_time_s", p.max_settle_time_s, 1e-3, 100.0)?;
+        chk("plate_stress_kpa[0]", p.plate_stress_kpa[0], 0.0, 1e4)?;
+        chk(
+            "plate_stress_kpa[1]",
+            p.plate_stress_kpa[1],
+            p.plate_stress_kpa[0],
+            1e4,
+        )?;
+        chk("max_cycles", p.max_cycles as f64, 0.0, 1000.0)?;
+        chk("cycle_time_s", p.cycle_time_s, 1e-4, 10.0)?;
+        if let Some(s) = &self.sleepers {
+            chk("sleepers.count", s.count as f64, 0.0, 100.0)?;
+            chk("sleepers.spacing_m", s.spacing_m, 0.33, 10.0)?;
+            chk("sleepers.settle_time_s", s.settle_time_s, 0.0, 10.0)?;
+            let w = g.selection.region_width_m;
+            if s.count > 0 && (s.count - 1) as f64 * s.spacing_m + 0.33 > w {
+                return Err(BallastError::invalid(
+                    "sleepers.count",
+                    s.count,
+                    &format!(
+                        "{} sleepers at {} m do not fit the {w} m bed",
+                        s.count, s.spacing_m
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One row of the packing history.
+#[derive(Debug, Clone, Copy)]
+pub struct PackRow {
+    pub time: f64,
+    pub phase: u32,
+    pub height: f64,
+    pub density: f64,
+    pub plate_stress: f64,
+}
+
+pub struct PackResult {
+    pub bed: Bed,
+    pub history: Vec<PackRow>,
+    pub steps: u64,
+    pub disks: usize,
+    pub wall_seconds: f64,
+    pub deposited_density: f64,
+}
+
+/// Bulk density and porosity of stones of total disk area `a` under a plate at height `h`.
+pub fn density(a: f64, w: f64, h: f64, rho: f64) -> (f64, f64) {
+    let phi = a / (w * h);
+    (rho * phi, 1.0 - phi)
+}
+
+/// Stones laid out in rows above the floor of a box of width `w`, each at its selected
+/// orientation, with `gap` between bounding circles.
+pub fn lay_out(
+    stones: &[crate::library::Stone],
+    w: f64,
+    gap: f64,
+) -> Result<Vec<BedStone>, BallastError> {
+    let mut out = Vec::with_capacity(stones.len());
+    let (mut x, mut y, mut row_h) = (0.0f64, gap, 0.0f64);
+    for s in stones {
+        let r = s
+            .disks
+            .iter()
+            .map(|d| (d.centre[0].powi(2) + d.centre[1].powi(2)).sqrt() + d.radius)
+            .fold(0.0, f64::max);
+        if 2.0 * r + 2.0 * gap > w {
+            return Err(BallastError::invalid(
+                "selection.region_width_m",
+                w,
+                &format!("narrower than a stone ({:.3} m)", 2.0 * r),
+            ));
+        }
+        if x + 2.0 * r + gap > w {
+            x = 0.0;
+            y += row_h + gap;
+            row_h = 0.0;
+        }
+        out.push(BedStone::from_stone(s, [x + gap + r, y + r]));
+        x += 2.0 * r + gap;
+        row_h = row_h.max(2.0 * r);
+    }
+    Ok(out)
+}
+
+/// Loads the shipped library (generated, written as PNG and read back: the image path).
+pub fn shipped_library() -> Result<Vec<Vec<P2>>, BallastError> {
+    let dir = std::env::temp_dir().join(format!(
+        "ballast-lib-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    let lib = crate::verification::library_round_trip(&dir);
+    std::fs::remove_dir_all(&dir).ok();
+    Ok(lib?.shapes())
+}
+
+/// Box walls: floor and two side walls of height `h`; returns their ids.
+pub fn box_walls(
+    w: &mut DemWorld,
+    width: f64,
+    h: f64,
+    spec: &DemSpec,
+) -> Result<Vec<dem::WallId>, BallastError> {
+    let (kn, ks) = spec.wall_k();
+    let mut ids = Vec::new();
+    for (a, b) in [
+        ([0.0, 0.0], [width, 0.0]),
+        ([0.0, h], [0.0, 0.0]),
+        ([width, 0.0], [width, h]),
+    ] {
+        ids.push(
+            w.add_wall(
+                a,
+                b,
+                kn,
+                ks,
+                spec.wall_friction,
+                [spec.damping, spec.damping],
+                WallMotion::Fixed,
+            )
+            .map_err(crate::bed::dem_err)?,
+        );
+    }
+    Ok(ids)
+}
+
+/// Runs the packing. `progress` shows a bar on a terminal.
+pub fn pack(
+    sc: &PackScenario,
+    library: &[Vec<P2>],
+    progress: bool,
+) -> Result<PackResult, BallastError> {
+    let t0 = std::time::Instant::now();
+    let g = sc.grading.as_ref().expect("grading loaded");
+    let grading = g.validate()?;
+    let sel = &g.selection;
+    let spec = &sc.dem;
+    let width = sel.region_width_m;
+    // the region's rock: outline area = W H rho_target / rho_rock
+    let fill = FillSpec::cluster(spec.disk_radius);
+    let target_area = width * sel.region_height_m * sc.pack.target_density_kg_m3 / spec.density;
+    let selection = select_by(&grading, library, target_area, sel.seed, sel.sieve_measure)?;
+    let stones = selection.build(library, &fill);
+    let laid = lay_out(&stones, width, 0.002)?;
+    let a_disks: f64 = laid.iter().map(|s| s.area()).sum();
+    let a_rock: f64 = stones.iter().map(|s| s.area).sum();
+    let disk_density = spec.density * a_rock / a_disks;
+    let top = laid.iter().map(|s| s.top()).fold(0.0, f64::max);
+
+    let mut w = DemWorld::new();
+    let mut m = spec.material(disk_density);
+    m.friction = sc.pack.deposit_friction;
+    let mat = w.add_material(m).map_err(crate::bed::dem_err)?;
+    let sb = add_stones(&mut w, &laid, spec, mat)?;
+    box_walls(&mut w, width, top + 0.2, spec)?;
+    let mut params = StepParams {
+        local_damping: sc.pack.local_damping,
+        skin: 0.5 * spec.disk_radius,
+        ..StepParams::default()
+    };
+    params.dt = time_step(&w, spec, &params);
+    let mut pipe = DemPipeline::new();
+    let n_disks = w.disks.len();
+    let t_sleep = sc.sleepers.as_ref().map(|s| s.settle_time_s).unwrap_or(0.0);
+    let total =
+        ((sc.pack.max_settle_time_s + sc.pack.max_cycles as f64 * sc.pack.cycle_time_s + t_sleep)
+            / params.dt) as u64;
+    let bar = if progress {
+        Some(record::progress::bar(total, "pack"))
+    } else {
+        None
+    };
+    let mut history = Vec::new();
+    let tpw = spec.thickness * width;
+    let rho = spec.density;
+    // 1. deposition
+    let n_settle = (sc.pack.max_settle_time_s / params.dt) as u64;
+    let check = 200u64;
+    let mut k = 0u64;
+    while k < n_settle {
+        pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
+        k += 1;
+        if k % check == 0 {
+            if let Some(b) = &bar {
+                b.set_position(w.step);
+            }
+            if w.time > 0.1 && mean_speed(&w) < sc.pack.settle_speed_m_s {
+                break;
+            }
+        }
+    }
+    dem::check_finite(&w).map_err(crate::bed::dem_err)?;
+    let surface = |w: &DemWorld| {
+        w.disks
+            .pos
+            .iter()
+            .zip(&w.disks.radius)
+            .map(|(p, r)| p[1] + r)
+            .fold(0.0, f64::max)
+    };
+    let h_dep = surface(&w);
+    let (rho_dep, _) = density(a_rock, width, h_dep, rho);
+    history.push(PackRow {
+        time: w.time,
+        phase: 0,
+        height: h_dep,
+        density: rho_dep,
+        plate_stress: 0.0,
+    });
+    // 2. compaction: friction back to its value, plate with cyclic servo stress
+    w.materials[mat as usize].friction = sc.pack.compaction_friction.unwrap_or(spec.friction);
+    w.dirty = true;
+    let (kn, ks) = spec.wall_k();
+    let plate = w
+        .add_wall(
+            [width, h_dep + 0.001],
+            [0.0, h_dep + 0.001],
+            kn,
+            ks,
+            spec.wall_friction,
+            [0.0, 0.0],
+            WallMotion::Fixed,
+        )
+        .map_err(crate::bed::dem_err)?;
+    let pi = plate.0 as usize;
+    let servo = |target: f64| WallMotion::Servo {
+        target,
+        direction: [0.0, -1.0],
+        area: tpw,
+        alpha: 0.5,
+        max_speed: 0.2,
+    };
+    let half = (0.5 * sc.pack.cycle_time_s / params.dt).max(1.0) as u64;
+    let [lo, hi] = sc.pack.plate_stress_kpa;
+    let plate_h = |w: &DemWorld| 0.5 * (w.walls.ends[pi][0][1] + w.walls.ends[pi][1][1]);
+    let mut reached = rho_dep;
+    for cycle in 0..sc.pack.max_cycles {
+        if reached >= sc.pack.target_density_kg_m3 && cycle > 0 {
+            break;
+        }
+        for (phase, s) in [(1u32, hi), (2u32, lo)] {
+            w.walls.motion[pi] = servo(s * 1e3);
+            let mut fsum = 0.0;
+            for j in 0..half {
+                pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
+                if j >= half / 2 {
+                    fsum += w.walls.force[pi][1];
+                }
+                if j % check == 0 {
+                    if let Some(b) = &bar {
+                        b.set_position(w.step);
+                    }
+                }
+            }
+            let h = plate_h(&w);
+            let (d, _) = density(a_rock, width, h, rho);
+            reached = d;
+            history.push(PackRow {
+                time: w.time,
+                phase: phase + 2 * cycle as u32,
+                height: h,
+                density: d,
+                plate_stress: fsum / ((half - half / 2) as f64 * tpw),
+            });
+        }
+    }
+    // friction back, half a cycle at the low stress
+    w.materials[mat as usize].friction = spec.friction;
+    w.dirty = true;
+    w.walls.motion[pi] = servo(lo * 1e3);
+    for _ in 0..half {
+        pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
+    }
+    dem::check_finite(&w).map_err(crate::bed::dem_err)?;
+    let h = plate_h(&w);
+    let (bulk, por) = density(a_rock, width, h, rho);
+    let mut bed = Bed {
+        width,
+        height: h,
+        bulk_density: bulk,
+        porosity: por,
+        outline_area: a_rock,
+        disk_density,
+        dem: spec.clone(),
+        stones: crate::bed::stones_of(&w, &sb),
+        sleepers: Vec::new(),
+    };
+    // 3. sleepers on the bed (plate lifted away)
+    if let Some(ss) = sc.sleepers.as_ref().filter(|s| s.count > 0) {
+        w.walls.motion[pi] = WallMotion::Fixed;
+        w.set_wall(plate, [[width, h + 2.0], [0.0, h + 2.0]], [[0.0; 2]; 2]);
+        let tpl = crate::sleeper::SleeperTemplate::build(&crate::sleeper::SleeperSpec::type_iii())?;
+        let mut placed = Vec::new();
+        for i in 0..ss.count {
+            let xc = 0.5 * width + (i as f64 - 0.5 * (ss.count as f64 - 1.0)) * ss.spacing_m;
+            let (x0, x1) = (xc - 0.17, xc + 0.17);
+            let base = bed
+                .stones
+                .iter()
+                .flat_map(|s| s.disks.iter())
+                .filter(|d| d[0] + d[2] > x0 && d[0] - d[2] < x1)
+                .map(|d| d[1] + d[2])
+                .fold(0.0, f64::max)
+                + 0.001;
+            placed.push(PlacedSleeper {
+                disks: tpl
+                    .disks
+                    .iter()
+                    .map(|d| [xc + d.centre[0], base + d.centre[1], d.radius])
+                    .collect(),
+                fastener: [
+                    xc + tpl.fastener.centre[0],
+                    base + tpl.fastener.centre[1],
+                    tpl.fastener.radius,
+                ],
+            });
+        }
+        let ids = add_sleepers(&mut w, &placed, spec)?;
+        params.dt = params.dt.min(time_step(&w, spec, &params));
+        let n = (ss.settle_time_s / params.dt) as u64;
+        for j in 0..n {
+            pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
+            if j % check == 0 {
+                if let Some(b) = &bar {
+                    b.set_position(w.step);
+                }
+            }
+        }
+        dem::check_finite(&w).map_err(crate::bed::dem_err)?;
+        bed.stones = crate::bed::stones_of(&w, &sb);
+        let mut w2 = w.clone();
+        w2.sync_disks();
+        bed.sleepers = ids
+            .iter()
+            .map(|b| {
+                let f = w2.bodies.first_disk[b.0 as usize] as usize;
+                let n = w2.bodies.n_disks[b.0 as usize] as usize;
+                let disks = (f..f + n)
+                    .map(|d| [w2.disks.pos[d][0], w2.disks.pos[d][1], w2.disks.radius[d]])
+                    .collect();
+                // the fastener is the body right after its sleeper
+                let fd = w2.bodies.first_disk[b.0 as usize + 1] as usize;
+                PlacedSleeper {
+                    disks,
+                    fastener: [
+                        w2.disks.pos[fd][0],
+                        w2.disks.pos[fd][1],
+                        w2.disks.radius[fd],
+                    ],
+                }
+            })
+            .collect();
+        let _ = Material::ballast;
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(PackResult {
+        bed,
+        history,
+        steps: w.step,
+        disks: n_disks,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        deposited_density: rho_dep,
+    })
+}
