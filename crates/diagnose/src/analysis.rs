@@ -1,6 +1,8 @@
 //! Align, locate, explain: the diagnosis proper (`docs/parts/diagnose-physics.md`).
 
-use crate::forward::{chain, held_sleepers, sample_uniform, simulate, site_centre, Fidelity, Sim, CASE, RUN};
+use crate::forward::{
+    chain, held_sleepers, sample_uniform, simulate, site_centre, Fidelity, Sim, CASE, RUN,
+};
 use crate::mechanism::Mechanism;
 use crate::nm::minimise;
 use crate::sensors::{Recording, SensorsFile};
@@ -70,9 +72,11 @@ fn dense_chains(sim: &Sim, rec: &Recording, mech: &Mechanism) -> Result<Vec<Vec<
         .enumerate()
         .map(|(c, s)| {
             let res = match mech {
-                Mechanism::SensorResonance { sensor, freq_hz, damping_ratio } if *sensor == s.name => {
-                    Some((*freq_hz, *damping_ratio))
-                }
+                Mechanism::SensorResonance {
+                    sensor,
+                    freq_hz,
+                    damping_ratio,
+                } if *sensor == s.name => Some((*freq_hz, *damping_ratio)),
                 _ => None,
             };
             chain(&sim.raw[c], s, 1.0 / sim.dt, res)
@@ -81,7 +85,14 @@ fn dense_chains(sim: &Sim, rec: &Recording, mech: &Mechanism) -> Result<Vec<Vec<
 }
 
 /// 1 - rho^2 summed over channels for the warped prediction (scale-free comparison).
-fn warp_cost(rec_y: &[Vec<f64>], rec_t: &[Vec<f64>], dense: &[Vec<f64>], dt: f64, r: f64, off: f64) -> f64 {
+fn warp_cost(
+    rec_y: &[Vec<f64>],
+    rec_t: &[Vec<f64>],
+    dense: &[Vec<f64>],
+    dt: f64,
+    r: f64,
+    off: f64,
+) -> f64 {
     let mut cost = 0.0;
     for c in 0..rec_y.len() {
         let p = sample_uniform(&dense[c], dt, rec_t[c].iter().map(|&t| r * (t - off)));
@@ -99,7 +110,11 @@ fn zero_phase_lp(x: &[f64], cutoff: f64, rate: f64) -> Result<Vec<f64>> {
     let lp = record::signal::LowPass::butterworth(2, cutoff, rate)?;
     let x0 = x[0];
     let y: Vec<f64> = x.iter().map(|v| v - x0).collect();
-    Ok(lp.apply_zero_phase(&y).into_iter().map(|v| v + x0).collect())
+    Ok(lp
+        .apply_zero_phase(&y)
+        .into_iter()
+        .map(|v| v + x0)
+        .collect())
 }
 
 fn grid_search(
@@ -139,15 +154,30 @@ impl<'a> Context<'a> {
         // envelopes: the signal for quasi-static quantities, its square for accelerations
         let env = |x: &[f64], acc: bool, fs: f64| -> Result<Vec<f64>> {
             let m = x.iter().sum::<f64>() / x.len() as f64;
-            let y: Vec<f64> = if acc { x.iter().map(|v| (v - m) * (v - m)).collect() } else { x.to_vec() };
+            let y: Vec<f64> = if acc {
+                x.iter().map(|v| (v - m) * (v - m)).collect()
+            } else {
+                x.to_vec()
+            };
             zero_phase_lp(&y, 30.0, fs)
         };
-        let t0 = rec.columns.iter().map(|c| c.t[0]).fold(f64::INFINITY, f64::min);
-        let t1 = rec.columns.iter().map(|c| *c.t.last().unwrap()).fold(f64::NEG_INFINITY, f64::max);
+        let t0 = rec
+            .columns
+            .iter()
+            .map(|c| c.t[0])
+            .fold(f64::INFINITY, f64::min);
+        let t1 = rec
+            .columns
+            .iter()
+            .map(|c| *c.t.last().unwrap())
+            .fold(f64::NEG_INFINITY, f64::max);
         let mut re_y = Vec::new();
         let mut re_t = Vec::new();
         let mut de = Vec::new();
-        let grid: Vec<f64> = (0..).map(|k| t0 + k as f64 / 500.0).take_while(|&t| t <= t1).collect();
+        let grid: Vec<f64> = (0..)
+            .map(|k| t0 + k as f64 / 500.0)
+            .take_while(|&t| t <= t1)
+            .collect();
         for (c, s) in rec.sensors.iter().enumerate() {
             let acc = s.quantity.is_acceleration();
             let e = env(&rec.columns[c].y, acc, s.sampling_rate_hz)?;
@@ -157,8 +187,20 @@ impl<'a> Context<'a> {
         }
         let dur = sc.run.duration;
         let f = |r: f64, off: f64| warp_cost(&re_y, &re_t, &de, sim0.dt, r, off);
-        let (r1, o1) = grid_search(&f, (0.92, 1.08, 81), (t0 - 0.5 * dur, t1 - 0.5 * dur, ((t1 - t0) / 0.002) as usize + 1));
-        let (r2, o2) = grid_search(&f, (r1 - 0.003, r1 + 0.003, 31), (o1 - 0.004, o1 + 0.004, 41));
+        let (r1, o1) = grid_search(
+            &f,
+            (0.92, 1.08, 81),
+            (
+                t0 - 0.5 * dur,
+                t1 - 0.5 * dur,
+                ((t1 - t0) / 0.002) as usize + 1,
+            ),
+        );
+        let (r2, o2) = grid_search(
+            &f,
+            (r1 - 0.003, r1 + 0.003, 31),
+            (o1 - 0.004, o1 + 0.004, 41),
+        );
         // full band on the analysed part
         let sel = |off: f64, r: f64| -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
             let mut ys = Vec::new();
@@ -211,14 +253,22 @@ impl<'a> Context<'a> {
             // before the run starts (the recording's lead-in) or its first 20 ms
             let tq = offset + 0.02;
             let _ = (s, wheel_x0);
-            let q: Vec<f64> = col.t.iter().zip(&col.y).filter(|(t, _)| **t < tq).map(|(_, y)| *y).collect();
+            let q: Vec<f64> = col
+                .t
+                .iter()
+                .zip(&col.y)
+                .filter(|(t, _)| **t < tq)
+                .map(|(_, y)| *y)
+                .collect();
             let sigma = if q.len() >= 30 {
                 let m = q.iter().sum::<f64>() / q.len() as f64;
                 (q.iter().map(|v| (v - m).powi(2)).sum::<f64>() / q.len() as f64).sqrt()
             } else {
                 // fallback: successive differences of the residual
                 let (i0, i1) = ctx.range[c];
-                let r: Vec<f64> = (i0..i1).map(|i| col.y[i] - ctx.base_pred[c][i - i0]).collect();
+                let r: Vec<f64> = (i0..i1)
+                    .map(|i| col.y[i] - ctx.base_pred[c][i - i0])
+                    .collect();
                 let d: Vec<f64> = r.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
                 let mut d2 = d.clone();
                 d2.sort_by(|a, b| a.total_cmp(b));
@@ -226,19 +276,28 @@ impl<'a> Context<'a> {
             };
             ctx.sigma.push(sigma.max(1e-30));
             let (i0, i1) = ctx.range[c];
-            ctx.rec_energy.push(col.y[i0..i1].iter().map(|v| v * v).sum::<f64>().max(1e-300));
+            ctx.rec_energy
+                .push(col.y[i0..i1].iter().map(|v| v * v).sum::<f64>().max(1e-300));
         }
         Ok(ctx)
     }
 
     fn predict_dense(&self, dense: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        self.predict_dense_at(dense, self.offset)
+    }
+
+    fn predict_dense_at(&self, dense: &[Vec<f64>], offset: f64) -> Vec<Vec<f64>> {
         self.rec
             .columns
             .iter()
             .enumerate()
             .map(|(c, col)| {
                 let (i0, i1) = self.range[c];
-                sample_uniform(&dense[c], self.base.dt, col.t[i0..i1].iter().map(|&t| t - self.offset))
+                sample_uniform(
+                    &dense[c],
+                    self.base.dt,
+                    col.t[i0..i1].iter().map(|&t| t - offset),
+                )
             })
             .collect()
     }
@@ -266,7 +325,11 @@ impl<'a> Context<'a> {
             let y = &self.rec.columns[c].y[i0..i1];
             let p = &pred[c];
             let pp = dot(p, p);
-            let g = if pp > 0.0 { (dot(y, p) / pp).clamp(1.0 - GAIN_LIMIT, 1.0 + GAIN_LIMIT) } else { 1.0 };
+            let g = if pp > 0.0 {
+                (dot(y, p) / pp).clamp(1.0 - GAIN_LIMIT, 1.0 + GAIN_LIMIT)
+            } else {
+                1.0
+            };
             let r: f64 = y.iter().zip(p).map(|(a, b)| (a - g * b).powi(2)).sum();
             e += r / self.rec_energy[c];
             gains.push(g);
@@ -290,14 +353,25 @@ impl<'a> Context<'a> {
             .map(|c| {
                 let (i0, i1) = self.range[c];
                 let y = &self.rec.columns[c].y[i0..i1];
-                (y.iter().zip(&pred[c]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / self.rec_energy[c]).sqrt()
+                (y.iter()
+                    .zip(&pred[c])
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    / self.rec_energy[c])
+                    .sqrt()
             })
             .collect()
     }
 
     /// The misfit the run model's discretisation alone leaves against the finer model.
     pub fn model_floor(&self) -> Result<f64> {
-        let fine = simulate(self.sc, self.speed, &Mechanism::None, &self.rec.sensors, &CASE)?;
+        let fine = simulate(
+            self.sc,
+            self.speed,
+            &Mechanism::None,
+            &self.rec.sensors,
+            &CASE,
+        )?;
         let dense = dense_chains(&fine, self.rec, &Mechanism::None)?;
         let pf: Vec<Vec<f64>> = self
             .rec
@@ -306,16 +380,30 @@ impl<'a> Context<'a> {
             .enumerate()
             .map(|(c, col)| {
                 let (i0, i1) = self.range[c];
-                sample_uniform(&dense[c], fine.dt, col.t[i0..i1].iter().map(|&t| t - self.offset))
+                sample_uniform(
+                    &dense[c],
+                    fine.dt,
+                    col.t[i0..i1].iter().map(|&t| t - self.offset),
+                )
             })
             .collect();
         let mut e = 0.0;
         for c in 0..pf.len() {
-            let r: f64 = pf[c].iter().zip(&self.base_pred[c]).map(|(a, b)| (a - b).powi(2)).sum();
+            let r: f64 = pf[c]
+                .iter()
+                .zip(&self.base_pred[c])
+                .map(|(a, b)| (a - b).powi(2))
+                .sum();
             e += r / self.rec_energy[c];
             if std::env::var("DIAGNOSE_DEBUG").is_ok() {
-                eprintln!("floor {} {:.4} noise {:.4}", self.rec.sensors[c].name, (r / self.rec_energy[c]).sqrt(),
-                    ((self.range[c].1 - self.range[c].0) as f64 * self.sigma[c].powi(2) / self.rec_energy[c]).sqrt());
+                eprintln!(
+                    "floor {} {:.4} noise {:.4}",
+                    self.rec.sensors[c].name,
+                    (r / self.rec_energy[c]).sqrt(),
+                    ((self.range[c].1 - self.range[c].0) as f64 * self.sigma[c].powi(2)
+                        / self.rec_energy[c])
+                        .sqrt()
+                );
             }
         }
         Ok((e / pf.len() as f64).sqrt())
@@ -343,7 +431,9 @@ impl<'a> Context<'a> {
                     continue;
                 }
                 let n = b - a;
-                let w: Vec<f64> = (0..n).map(|k| 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos()).collect();
+                let w: Vec<f64> = (0..n)
+                    .map(|k| 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos())
+                    .collect();
                 let sw2: f64 = w.iter().map(|v| v * v).sum();
                 let y: Vec<f64> = (a..b).map(|i| col.y[i]).collect();
                 let p: Vec<f64> = (a..b).map(|i| gains[c] * pred[c][i - i0]).collect();
@@ -417,6 +507,9 @@ struct Candidate {
     mech: Mechanism,
 }
 
+/// Maps a fit vector back to a mechanism.
+type Builder = Box<dyn Fn(&[f64]) -> Mechanism + Sync>;
+
 /// The parameter vector a fit moves (transformed), its step and box, and the map back.
 struct FitSpace {
     x0: Vec<f64>,
@@ -424,7 +517,7 @@ struct FitSpace {
     lo: Vec<f64>,
     hi: Vec<f64>,
     max_evals: usize,
-    build: Box<dyn Fn(&[f64]) -> Mechanism + Sync>,
+    build: Builder,
 }
 
 fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
@@ -437,9 +530,16 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
             lo: vec![0.0],
             hi: vec![8.0],
             max_evals: 12,
-            build: Box::new(move |x| Mechanism::HangingSleeper { sleeper, gap_m: x[0] * 1e-3 }),
+            build: Box::new(move |x| Mechanism::HangingSleeper {
+                sleeper,
+                gap_m: x[0] * 1e-3,
+            }),
         },
-        Mechanism::SupportStiffness { x_m, length_m, factor } => {
+        Mechanism::SupportStiffness {
+            x_m,
+            length_m,
+            factor,
+        } => {
             let lf = factor.ln() * a;
             FitSpace {
                 x0: vec![x_m, length_m.ln(), lf],
@@ -447,10 +547,18 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
                 lo: vec![x_m - 4.0, 0.3f64.ln(), -3.5],
                 hi: vec![x_m + 4.0, 20f64.ln(), 3.5],
                 max_evals: 30,
-                build: Box::new(|x| Mechanism::SupportStiffness { x_m: x[0], length_m: x[1].exp(), factor: x[2].exp() }),
+                build: Box::new(|x| Mechanism::SupportStiffness {
+                    x_m: x[0],
+                    length_m: x[1].exp(),
+                    factor: x[2].exp(),
+                }),
             }
         }
-        Mechanism::WheelFlat { wheel, length_m, first_contact_m } => FitSpace {
+        Mechanism::WheelFlat {
+            wheel,
+            length_m,
+            first_contact_m,
+        } => FitSpace {
             x0: vec![length_m * 1e3 * a.sqrt(), 0.0],
             step: vec![15.0, 0.02],
             lo: vec![0.0, -0.15],
@@ -462,24 +570,44 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
                 first_contact_m: first_contact_m + x[1],
             }),
         },
-        Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => FitSpace {
-            x0: vec![wavelength_m.ln(), amplitude_m * 1e6 * a, phase_m / wavelength_m],
+        Mechanism::Corrugation {
+            wavelength_m,
+            amplitude_m,
+            phase_m,
+        } => FitSpace {
+            x0: vec![
+                wavelength_m.ln(),
+                amplitude_m * 1e6 * a,
+                phase_m / wavelength_m,
+            ],
             step: vec![0.003, 0.3 * amplitude_m * 1e6 * a, 0.1],
             lo: vec![0.01f64.ln(), 0.0, -1.0],
             hi: vec![2f64.ln(), 3000.0, 2.0],
             max_evals: 28,
             build: Box::new(move |x| {
                 let l = x[0].exp();
-                Mechanism::Corrugation { wavelength_m: l, amplitude_m: x[1] * 1e-6, phase_m: (x[2] * l).rem_euclid(l) }
+                Mechanism::Corrugation {
+                    wavelength_m: l,
+                    amplitude_m: x[1] * 1e-6,
+                    phase_m: (x[2] * l).rem_euclid(l),
+                }
             }),
         },
-        Mechanism::DippedJoint { x_m, depth_m, length_m } => FitSpace {
+        Mechanism::DippedJoint {
+            x_m,
+            depth_m,
+            length_m,
+        } => FitSpace {
             x0: vec![x_m, depth_m * 1e3 * a, length_m.ln()],
             step: vec![0.1, 0.3 * depth_m * 1e3 * a, 0.3],
             lo: vec![x_m - 1.5, 0.0, 0.05f64.ln()],
             hi: vec![x_m + 1.5, 30.0, 5f64.ln()],
             max_evals: 30,
-            build: Box::new(|x| Mechanism::DippedJoint { x_m: x[0], depth_m: x[1] * 1e-3, length_m: x[2].exp() }),
+            build: Box::new(|x| Mechanism::DippedJoint {
+                x_m: x[0],
+                depth_m: x[1] * 1e-3,
+                length_m: x[2].exp(),
+            }),
         },
         Mechanism::PadStiffness { factor } => FitSpace {
             x0: vec![factor.ln() * a],
@@ -497,7 +625,11 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
             max_evals: 12,
             build: Box::new(|x| Mechanism::BallastDamping { factor: x[0].exp() }),
         },
-        Mechanism::SensorResonance { sensor, freq_hz, damping_ratio } => FitSpace {
+        Mechanism::SensorResonance {
+            sensor,
+            freq_hz,
+            damping_ratio,
+        } => FitSpace {
             x0: vec![freq_hz.ln(), damping_ratio.ln()],
             step: vec![0.05, 0.4],
             lo: vec![10f64.ln(), 0.005f64.ln()],
@@ -527,7 +659,14 @@ fn power_at(x: &[f64], fs: f64, f: f64) -> f64 {
 
 /// Frequency of the strongest line of the residual of channel c, summed coherently over the
 /// four axle windows (each referenced to its passage time): (frequency, power).
-fn coherent_line(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], c: usize, fmin: f64, fmax: f64) -> (f64, f64) {
+fn coherent_line(
+    ctx: &Context,
+    pred: &[Vec<f64>],
+    gains: &[f64],
+    c: usize,
+    fmin: f64,
+    fmax: f64,
+) -> (f64, f64) {
     let col = &ctx.rec.columns[c];
     let (i0, i1) = ctx.range[c];
     let s = &ctx.rec.sensors[c];
@@ -618,7 +757,11 @@ fn ratio_peak(ctx: &Context, pred: &[Vec<f64>], c: usize, fmin: f64, fmax: f64) 
 fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -> Vec<Candidate> {
     let rec = ctx.rec;
     let sp = ctx.sc.track.sleeper_spacing;
-    let ns = if ctx.sc.track.sleeper_count > 0 { ctx.sc.track.sleeper_count } else { 1000 };
+    let ns = if ctx.sc.track.sleeper_count > 0 {
+        ctx.sc.track.sleeper_count
+    } else {
+        1000
+    };
     let mut out = Vec::new();
     // sleepers near the sensors with significant low-band residual (else all sensors)
     let mut sl: Vec<usize> = Vec::new();
@@ -633,7 +776,12 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
     }
     sl.sort();
     for &i in &sl {
-        out.push(Candidate { mech: Mechanism::HangingSleeper { sleeper: i, gap_m: 1.0e-3 } });
+        out.push(Candidate {
+            mech: Mechanism::HangingSleeper {
+                sleeper: i,
+                gap_m: 1.0e-3,
+            },
+        });
     }
     let xs: Vec<f64> = {
         let mut v: Vec<f64> = rec.sensors.iter().map(|s| s.position_m).collect();
@@ -643,7 +791,13 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
     };
     for &x in &xs {
         for f in [0.5, 2.0] {
-            out.push(Candidate { mech: Mechanism::SupportStiffness { x_m: x, length_m: 3.0, factor: f } });
+            out.push(Candidate {
+                mech: Mechanism::SupportStiffness {
+                    x_m: x,
+                    length_m: 3.0,
+                    factor: f,
+                },
+            });
         }
     }
     // wheel flat: the largest high-band residual peak inside each wheel's passage window
@@ -658,7 +812,9 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             let (i0, i1) = ctx.range[c];
             let tc = ctx.pass_time(j, s.position_m);
             let half = 2.0 / ctx.speed;
-            let r: Vec<f64> = (i0..i1).map(|i| col.y[i] - gains[c] * pred[c][i - i0]).collect();
+            let r: Vec<f64> = (i0..i1)
+                .map(|i| col.y[i] - gains[c] * pred[c][i - i0])
+                .collect();
             // high-pass by first differences
             for i in 1..r.len() {
                 let t = col.t[i0 + i];
@@ -677,7 +833,13 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             while fc - circ > ctx.wheel_x0[j] + 3.1 {
                 fc -= circ;
             }
-            out.push(Candidate { mech: Mechanism::WheelFlat { wheel: j + 1, length_m: 0.05, first_contact_m: fc } });
+            out.push(Candidate {
+                mech: Mechanism::WheelFlat {
+                    wheel: j + 1,
+                    length_m: 0.05,
+                    first_contact_m: fc,
+                },
+            });
         }
     }
     // corrugation: every axle rolls over the same rail near the sensor, so the residual line
@@ -696,7 +858,13 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
     if line.0 > 0.0 {
         let l = (ctx.speed / line.0).clamp(0.011, 1.9);
         for ph in [0.0, 0.25] {
-            out.push(Candidate { mech: Mechanism::Corrugation { wavelength_m: l, amplitude_m: 2.0e-5, phase_m: ph * l } });
+            out.push(Candidate {
+                mech: Mechanism::Corrugation {
+                    wavelength_m: l,
+                    amplitude_m: 2.0e-5,
+                    phase_m: ph * l,
+                },
+            });
         }
     }
     // dipped joint: where the four axles' residual bursts line up
@@ -721,7 +889,10 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             (0..4)
                 .map(|j| {
                     let t = ctx.pass_time(j, x);
-                    env.iter().filter(|(te, _)| (te - t).abs() < 0.02).map(|(_, e)| e.ln_1p()).sum::<f64>()
+                    env.iter()
+                        .filter(|(te, _)| (te - t).abs() < 0.02)
+                        .map(|(_, e)| e.ln_1p())
+                        .sum::<f64>()
                 })
                 .sum()
         };
@@ -735,13 +906,23 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             }
             x += 0.1;
         }
-        out.push(Candidate { mech: Mechanism::DippedJoint { x_m: best.1, depth_m: 1.0e-3, length_m: 0.6 } });
+        out.push(Candidate {
+            mech: Mechanism::DippedJoint {
+                x_m: best.1,
+                depth_m: 1.0e-3,
+                length_m: 0.6,
+            },
+        });
     }
     for f in [0.6, 1.6] {
-        out.push(Candidate { mech: Mechanism::PadStiffness { factor: f } });
+        out.push(Candidate {
+            mech: Mechanism::PadStiffness { factor: f },
+        });
     }
     for f in [0.4, 2.5] {
-        out.push(Candidate { mech: Mechanism::BallastDamping { factor: f } });
+        out.push(Candidate {
+            mech: Mechanism::BallastDamping { factor: f },
+        });
     }
     // sensor resonance: per sensor with significant cells, the residual/prediction peak
     for (c, s) in rec.sensors.iter().enumerate() {
@@ -752,12 +933,20 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
         let f = ratio_peak(ctx, pred, c, 20.0, top.min(0.45 * s.sampling_rate_hz));
         if f > 0.0 {
             out.push(Candidate {
-                mech: Mechanism::SensorResonance { sensor: s.name.clone(), freq_hz: f, damping_ratio: 0.05 },
+                mech: Mechanism::SensorResonance {
+                    sensor: s.name.clone(),
+                    freq_hz: f,
+                    damping_ratio: 0.05,
+                },
             });
         }
     }
     for n in [6.0, 10.0, 14.0] {
-        out.push(Candidate { mech: Mechanism::RailEndConstraint { model_length_m: n * sp } });
+        out.push(Candidate {
+            mech: Mechanism::RailEndConstraint {
+                model_length_m: n * sp,
+            },
+        });
     }
     let _ = held_sleepers;
     out
@@ -783,15 +972,37 @@ fn signature(ctx: &Context, base: &[Vec<f64>], gains: &[f64], probe: &[Vec<f64>]
         return (0.0, 0.0);
     }
     let alpha = rd / dd;
-    (if alpha > 0.0 { rd * rd / (dd * rr) } else { 0.0 }, alpha)
+    (
+        if alpha > 0.0 {
+            rd * rd / (dd * rr)
+        } else {
+            0.0
+        },
+        alpha,
+    )
 }
 
 /// Signature with a time lag: the probe's change shifted by `lag` (recording later by lag),
 /// scanned over +-max_lag in `step`; returns (score, alpha, lag) at the best lag.
-fn signature_lag(ctx: &Context, base: &[Vec<f64>], gains: &[f64], probe: &[Vec<f64>], max_lag: f64, step: f64) -> (f64, f64, f64) {
+fn signature_lag(
+    ctx: &Context,
+    base: &[Vec<f64>],
+    gains: &[f64],
+    probe: &[Vec<f64>],
+    max_lag: f64,
+    step: f64,
+) -> (f64, f64, f64) {
     let nl = (max_lag / step).round() as isize;
     let mut best = (0.0, 0.0, 0.0);
-    let d: Vec<Vec<f64>> = (0..base.len()).map(|c| probe[c].iter().zip(&base[c]).map(|(p, b)| gains[c] * (p - b)).collect()).collect();
+    let d: Vec<Vec<f64>> = (0..base.len())
+        .map(|c| {
+            probe[c]
+                .iter()
+                .zip(&base[c])
+                .map(|(p, b)| gains[c] * (p - b))
+                .collect()
+        })
+        .collect();
     for l in -nl..=nl {
         let lag = l as f64 * step;
         let (mut rd, mut dd, mut rr) = (0.0, 0.0, 0.0);
@@ -829,9 +1040,29 @@ fn signature_lag(ctx: &Context, base: &[Vec<f64>], gains: &[f64], probe: &[Vec<f
 /// Moves a mechanism's position by `dx` along the track (a lag of dx / v).
 fn shifted(m: &Mechanism, dx: f64) -> Mechanism {
     match m.clone() {
-        Mechanism::WheelFlat { wheel, length_m, first_contact_m } => Mechanism::WheelFlat { wheel, length_m, first_contact_m: first_contact_m + dx },
-        Mechanism::DippedJoint { x_m, depth_m, length_m } => Mechanism::DippedJoint { x_m: x_m + dx, depth_m, length_m },
-        Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => Mechanism::Corrugation {
+        Mechanism::WheelFlat {
+            wheel,
+            length_m,
+            first_contact_m,
+        } => Mechanism::WheelFlat {
+            wheel,
+            length_m,
+            first_contact_m: first_contact_m + dx,
+        },
+        Mechanism::DippedJoint {
+            x_m,
+            depth_m,
+            length_m,
+        } => Mechanism::DippedJoint {
+            x_m: x_m + dx,
+            depth_m,
+            length_m,
+        },
+        Mechanism::Corrugation {
+            wavelength_m,
+            amplitude_m,
+            phase_m,
+        } => Mechanism::Corrugation {
             wavelength_m,
             amplitude_m,
             phase_m: (phase_m + dx).rem_euclid(wavelength_m),
@@ -923,7 +1154,9 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
                 let lag = match c.mech {
                     Mechanism::WheelFlat { .. } => Some((0.012, 5e-5)),
                     Mechanism::DippedJoint { .. } => Some((0.03, 1e-4)),
-                    Mechanism::Corrugation { wavelength_m, .. } => Some((0.5 * wavelength_m / ctx.speed, 2e-5)),
+                    Mechanism::Corrugation { wavelength_m, .. } => {
+                        Some((0.5 * wavelength_m / ctx.speed, 2e-5))
+                    }
                     _ => None,
                 };
                 Ok(match lag {
@@ -1002,13 +1235,24 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
         }
     }
     hyps.sort_by(|a, b| {
-        let ka = if a.information_criterion.is_finite() { a.information_criterion } else { f64::MAX };
-        let kb = if b.information_criterion.is_finite() { b.information_criterion } else { f64::MAX };
+        let ka = if a.information_criterion.is_finite() {
+            a.information_criterion
+        } else {
+            f64::MAX
+        };
+        let kb = if b.information_criterion.is_finite() {
+            b.information_criterion
+        } else {
+            f64::MAX
+        };
         ka.total_cmp(&kb)
     });
     let explained_pred = ctx.predict(&verdict.0)?;
     Ok(Diagnosis {
-        verdict: Verdict { mechanism: verdict.0.name().into(), params: verdict.0.params() },
+        verdict: Verdict {
+            mechanism: verdict.0.name().into(),
+            params: verdict.0.params(),
+        },
         mismatches,
         hypotheses: hyps,
         misfit_before: m0,
@@ -1048,7 +1292,13 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, usi
                 b = i;
             }
         }
-        return Ok((Mechanism::RailEndConstraint { model_length_m: list[b] }, vals[b], list.len()));
+        return Ok((
+            Mechanism::RailEndConstraint {
+                model_length_m: list[b],
+            },
+            vals[b],
+            list.len(),
+        ));
     }
     let Some(fs) = fit_space(m0, alpha) else {
         return Ok((m0.clone(), eval(m0), 1));

@@ -34,28 +34,55 @@ pub fn wheel_start(sc: &Scenario) -> [f64; 4] {
 /// Fills in the nuisance parameters a user did not give (flat phase, corrugation phase).
 pub fn resolve_nuisance(sc: &Scenario, mech: Mechanism, rng: &mut Rng) -> Mechanism {
     match mech {
-        Mechanism::WheelFlat { wheel, length_m, first_contact_m } if first_contact_m < 0.0 => {
+        Mechanism::WheelFlat {
+            wheel,
+            length_m,
+            first_contact_m,
+        } if first_contact_m < 0.0 => {
             let x0 = wheel_start(sc)[wheel - 1];
             let circ = 2.0 * std::f64::consts::PI * sc.vehicle.wheel_radius;
-            Mechanism::WheelFlat { wheel, length_m, first_contact_m: x0 + 3.5 + rng.range(0.0, circ) }
+            Mechanism::WheelFlat {
+                wheel,
+                length_m,
+                first_contact_m: x0 + 3.5 + rng.range(0.0, circ),
+            }
         }
-        Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } if phase_m < 0.0 => {
-            Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m: rng.range(0.0, wavelength_m) }
-        }
+        Mechanism::Corrugation {
+            wavelength_m,
+            amplitude_m,
+            phase_m,
+        } if phase_m < 0.0 => Mechanism::Corrugation {
+            wavelength_m,
+            amplitude_m,
+            phase_m: rng.range(0.0, wavelength_m),
+        },
         m => m,
     }
 }
 
 /// Makes a case in `out` and returns its truth.
-pub fn make_case(sc: &Scenario, mech: Mechanism, noise: f64, seed: u64, out: &Path) -> Result<Truth> {
+pub fn make_case(
+    sc: &Scenario,
+    mech: Mechanism,
+    noise: f64,
+    seed: u64,
+    out: &Path,
+) -> Result<Truth> {
     if !(0.0..=1.0).contains(&noise) {
-        return Err(DiagError::invalid("--noise", noise, "0 to 1 (relative to each channel's RMS)"));
+        return Err(DiagError::invalid(
+            "--noise",
+            noise,
+            "0 to 1 (relative to each channel's RMS)",
+        ));
     }
     let mut rng = Rng::new(seed);
     let speed_factor = 1.0 + rng.range(-0.03, 0.03);
     let offset = rng.range(0.06, 0.14);
     let sensors = default_sensors();
-    let gains: Vec<f64> = sensors.iter().map(|_| 1.0 + rng.range(-0.05, 0.05)).collect();
+    let gains: Vec<f64> = sensors
+        .iter()
+        .map(|_| 1.0 + rng.range(-0.05, 0.05))
+        .collect();
     let mech = resolve_nuisance(sc, mech, &mut rng);
     if let Mechanism::SensorResonance { sensor, .. } = &mech {
         if !sensors.iter().any(|s| &s.name == sensor) {
@@ -64,7 +91,11 @@ pub fn make_case(sc: &Scenario, mech: Mechanism, noise: f64, seed: u64, out: &Pa
                 sensor,
                 &format!(
                     "one of {}",
-                    sensors.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
+                    sensors
+                        .iter()
+                        .map(|s| s.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             ));
         }
@@ -76,9 +107,11 @@ pub fn make_case(sc: &Scenario, mech: Mechanism, noise: f64, seed: u64, out: &Pa
     let mut columns = Vec::new();
     for (c, s) in sensors.iter().enumerate() {
         let res = match &mech {
-            Mechanism::SensorResonance { sensor, freq_hz, damping_ratio } if *sensor == s.name => {
-                Some((*freq_hz, *damping_ratio))
-            }
+            Mechanism::SensorResonance {
+                sensor,
+                freq_hz,
+                damping_ratio,
+            } if *sensor == s.name => Some((*freq_hz, *damping_ratio)),
             _ => None,
         };
         let dense = chain(&sim.raw[c], s, rate, res)?;
@@ -86,10 +119,16 @@ pub fn make_case(sc: &Scenario, mech: Mechanism, noise: f64, seed: u64, out: &Pa
         let t: Vec<f64> = (0..n).map(|k| k as f64 / s.sampling_rate_hz).collect();
         let clean = sample_uniform(&dense, sim.dt, t.iter().map(|&tt| tt - offset));
         let sd = noise * record::signal::rms(&clean);
-        let y: Vec<f64> = clean.iter().map(|v| gains[c] * v + sd * rng.normal()).collect();
+        let y: Vec<f64> = clean
+            .iter()
+            .map(|v| gains[c] * v + sd * rng.normal())
+            .collect();
         columns.push(Column { t, y });
     }
-    let rec = Recording { sensors: sensors.clone(), columns };
+    let rec = Recording {
+        sensors: sensors.clone(),
+        columns,
+    };
     rec.write(out)?;
     let truth = Truth {
         mechanism: mech.name().into(),
@@ -98,12 +137,18 @@ pub fn make_case(sc: &Scenario, mech: Mechanism, noise: f64, seed: u64, out: &Pa
         seed,
         speed_km_h: v * 3.6,
         time_offset_s: offset,
-        gains: sensors.iter().zip(&gains).map(|(s, g)| (s.name.clone(), *g)).collect(),
+        gains: sensors
+            .iter()
+            .zip(&gains)
+            .map(|(s, g)| (s.name.clone(), *g))
+            .collect(),
     };
     let p = out.join("truth.json");
-    std::fs::write(&p, serde_json::to_string_pretty(&truth).unwrap()).map_err(|e| DiagError::File {
-        path: p.display().to_string(),
-        reason: e.to_string(),
+    std::fs::write(&p, serde_json::to_string_pretty(&truth).unwrap()).map_err(|e| {
+        DiagError::File {
+            path: p.display().to_string(),
+            reason: e.to_string(),
+        }
     })?;
     Ok(truth)
 }

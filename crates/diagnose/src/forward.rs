@@ -103,18 +103,33 @@ pub fn simulate(
     match *mech {
         Mechanism::HangingSleeper { sleeper, gap_m } => {
             if x_of(sleeper) >= length {
-                return Err(DiagError::invalid("hanging_sleeper.sleeper", sleeper, "a sleeper of the model"));
+                return Err(DiagError::invalid(
+                    "hanging_sleeper.sleeper",
+                    sleeper,
+                    "a sleeper of the model",
+                ));
             }
-            sc.defects.push(Defect::HangingSleeper { position: x_of(sleeper), gap: gap_m });
+            sc.defects.push(Defect::HangingSleeper {
+                position: x_of(sleeper),
+                gap: gap_m,
+            });
         }
-        Mechanism::WheelFlat { wheel, length_m, first_contact_m } => {
+        Mechanism::WheelFlat {
+            wheel,
+            length_m,
+            first_contact_m,
+        } => {
             sc.defects.push(Defect::WheelFlat {
                 wheel,
                 length: length_m,
                 first_contact: first_contact_m.clamp(0.0, length),
             });
         }
-        Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => {
+        Mechanism::Corrugation {
+            wavelength_m,
+            amplitude_m,
+            phase_m,
+        } => {
             let start = phase_m.clamp(0.0, length);
             sc.defects.push(Defect::Corrugation {
                 start,
@@ -123,8 +138,16 @@ pub fn simulate(
                 amplitude: amplitude_m,
             });
         }
-        Mechanism::DippedJoint { x_m, depth_m, length_m } => {
-            sc.defects.push(Defect::DippedJoint { position: x_m, depth: depth_m, length: length_m });
+        Mechanism::DippedJoint {
+            x_m,
+            depth_m,
+            length_m,
+        } => {
+            sc.defects.push(Defect::DippedJoint {
+                position: x_m,
+                depth: depth_m,
+                length: length_m,
+            });
         }
         _ => {}
     }
@@ -132,7 +155,11 @@ pub fn simulate(
     let s = &mut model.sleepers;
     let ns = s.len();
     match *mech {
-        Mechanism::SupportStiffness { x_m, length_m, factor } => {
+        Mechanism::SupportStiffness {
+            x_m,
+            length_m,
+            factor,
+        } => {
             // each sleeper's tributary bay [x - s/2, x + s/2] scaled by its covered fraction,
             // so that the change is continuous in x_m and length_m
             let (a, b) = (x_m - 0.5 * length_m, x_m + 0.5 * length_m);
@@ -187,13 +214,19 @@ pub fn simulate(
     let vs: Vec<Sensor> = pos
         .iter()
         .enumerate()
-        .map(|(i, &p)| Sensor { name: format!("p{i}"), position: p })
+        .map(|(i, &p)| Sensor {
+            name: format!("p{i}"),
+            position: p,
+        })
         .collect();
     let mut probes = Probes::new(&model, &vs);
     let py = &model.track.pyramid;
     let t = py.spread_angle_deg.to_radians().tan();
     let area = spacing * (py.support_length + 2.0 * py.thickness * t);
-    let mut raw: Vec<Vec<f64>> = sensors.iter().map(|_| Vec::with_capacity(steps / every + 2)).collect();
+    let mut raw: Vec<Vec<f64>> = sensors
+        .iter()
+        .map(|_| Vec::with_capacity(steps / every + 2))
+        .collect();
     let wheel_x0 = model.wheel_positions(0.0);
     {
         let model_ref = &model;
@@ -219,7 +252,12 @@ pub fn simulate(
         vtdm::run(&model, plan.integrator, dt, steps, every, &mut obs)?;
     }
     let _ = Layer::Pad;
-    Ok(Sim { dt: fid.output_interval, speed, raw, wheel_x0 })
+    Ok(Sim {
+        dt: fid.output_interval,
+        speed,
+        raw,
+        wheel_x0,
+    })
 }
 
 /// A mounting resonance H(s) = w^2 / (s^2 + 2 z w s + w^2) (unity at DC, 1/(2z) at w) by the
@@ -251,7 +289,12 @@ pub fn resonance(x: &[f64], freq_hz: f64, zeta: f64, rate_hz: f64) -> Vec<f64> {
 }
 
 /// The sensor chain on a dense series at `rate_hz`: optional resonance, then the filters.
-pub fn chain(x: &[f64], spec: &SensorSpec, rate_hz: f64, res: Option<(f64, f64)>) -> Result<Vec<f64>> {
+pub fn chain(
+    x: &[f64],
+    spec: &SensorSpec,
+    rate_hz: f64,
+    res: Option<(f64, f64)>,
+) -> Result<Vec<f64>> {
     let mut y = match res {
         Some((f, z)) => resonance(x, f, z, rate_hz),
         None => x.to_vec(),

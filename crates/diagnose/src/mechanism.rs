@@ -103,22 +103,38 @@ impl Mechanism {
                 put("sleeper", json!(sleeper));
                 put("gap_m", json!(gap_m));
             }
-            Mechanism::SupportStiffness { x_m, length_m, factor } => {
+            Mechanism::SupportStiffness {
+                x_m,
+                length_m,
+                factor,
+            } => {
                 put("x_m", json!(x_m));
                 put("length_m", json!(length_m));
                 put("factor", json!(factor));
             }
-            Mechanism::WheelFlat { wheel, length_m, first_contact_m } => {
+            Mechanism::WheelFlat {
+                wheel,
+                length_m,
+                first_contact_m,
+            } => {
                 put("wheel", json!(wheel));
                 put("length_m", json!(length_m));
                 put("first_contact_m", json!(first_contact_m));
             }
-            Mechanism::Corrugation { wavelength_m, amplitude_m, phase_m } => {
+            Mechanism::Corrugation {
+                wavelength_m,
+                amplitude_m,
+                phase_m,
+            } => {
                 put("wavelength_m", json!(wavelength_m));
                 put("amplitude_m", json!(amplitude_m));
                 put("phase_m", json!(phase_m));
             }
-            Mechanism::DippedJoint { x_m, depth_m, length_m } => {
+            Mechanism::DippedJoint {
+                x_m,
+                depth_m,
+                length_m,
+            } => {
                 put("x_m", json!(x_m));
                 put("depth_m", json!(depth_m));
                 put("length_m", json!(length_m));
@@ -126,7 +142,11 @@ impl Mechanism {
             Mechanism::PadStiffness { factor } | Mechanism::BallastDamping { factor } => {
                 put("factor", json!(factor));
             }
-            Mechanism::SensorResonance { sensor, freq_hz, damping_ratio } => {
+            Mechanism::SensorResonance {
+                sensor,
+                freq_hz,
+                damping_ratio,
+            } => {
                 put("sensor", json!(sensor));
                 put("freq_hz", json!(freq_hz));
                 put("damping_ratio", json!(damping_ratio));
@@ -143,20 +163,36 @@ impl Mechanism {
         match *self {
             Mechanism::None => vec![],
             Mechanism::HangingSleeper { gap_m, .. } => vec![("gap_m", gap_m)],
-            Mechanism::SupportStiffness { x_m, length_m, factor } => {
+            Mechanism::SupportStiffness {
+                x_m,
+                length_m,
+                factor,
+            } => {
                 vec![("x_m", x_m), ("length_m", length_m), ("factor", factor)]
             }
             Mechanism::WheelFlat { length_m, .. } => vec![("length_m", length_m)],
-            Mechanism::Corrugation { wavelength_m, amplitude_m, .. } => {
+            Mechanism::Corrugation {
+                wavelength_m,
+                amplitude_m,
+                ..
+            } => {
                 vec![("wavelength_m", wavelength_m), ("amplitude_m", amplitude_m)]
             }
-            Mechanism::DippedJoint { x_m, depth_m, length_m } => {
+            Mechanism::DippedJoint {
+                x_m,
+                depth_m,
+                length_m,
+            } => {
                 vec![("x_m", x_m), ("depth_m", depth_m), ("length_m", length_m)]
             }
             Mechanism::PadStiffness { factor } | Mechanism::BallastDamping { factor } => {
                 vec![("factor", factor)]
             }
-            Mechanism::SensorResonance { freq_hz, damping_ratio, .. } => {
+            Mechanism::SensorResonance {
+                freq_hz,
+                damping_ratio,
+                ..
+            } => {
                 vec![("freq_hz", freq_hz), ("damping_ratio", damping_ratio)]
             }
             Mechanism::RailEndConstraint { model_length_m } => {
@@ -207,15 +243,23 @@ impl Mechanism {
         }
         let num = |k: &str, lo: f64, hi: f64, def: Option<f64>| -> Result<f64> {
             let v = match kv.get(k) {
-                Some(s) => s.parse::<f64>().map_err(|_| {
-                    DiagError::invalid(&format!("--param {k}"), s, "a number")
-                })?,
+                Some(s) => s
+                    .parse::<f64>()
+                    .map_err(|_| DiagError::invalid(&format!("--param {k}"), s, "a number"))?,
                 None => def.ok_or_else(|| {
-                    DiagError::invalid(&format!("--param {k}"), "missing", &format!("{name} needs {k}"))
+                    DiagError::invalid(
+                        &format!("--param {k}"),
+                        "missing",
+                        &format!("{name} needs {k}"),
+                    )
                 })?,
             };
             if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(DiagError::invalid(&format!("--param {k}"), v, &format!("{lo} to {hi}")));
+                return Err(DiagError::invalid(
+                    &format!("--param {k}"),
+                    v,
+                    &format!("{lo} to {hi}"),
+                ));
             }
             Ok(v)
         };
@@ -252,10 +296,9 @@ impl Mechanism {
                 factor: num("factor", 0.0, 50.0, None)?,
             },
             "sensor_resonance" => Mechanism::SensorResonance {
-                sensor: kv
-                    .get("sensor")
-                    .cloned()
-                    .ok_or_else(|| DiagError::invalid("--param sensor", "missing", "a sensor name"))?,
+                sensor: kv.get("sensor").cloned().ok_or_else(|| {
+                    DiagError::invalid("--param sensor", "missing", "a sensor name")
+                })?,
                 freq_hz: num("freq_hz", 0.0, 50000.0, None)?,
                 damping_ratio: num("damping_ratio", 0.001, 2.0, None)?,
             },

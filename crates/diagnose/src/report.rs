@@ -26,15 +26,21 @@ fn base64(data: &[u8]) -> String {
 }
 
 fn io(p: &Path, e: std::io::Error) -> DiagError {
-    DiagError::File { path: p.display().to_string(), reason: e.to_string() }
+    DiagError::File {
+        path: p.display().to_string(),
+        reason: e.to_string(),
+    }
 }
 
 /// Writes both files into `out`.
 pub fn write(out: &Path, rec: &Recording, d: &Diagnosis, ranges: &[(usize, usize)]) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let jp = out.join("diagnosis.json");
-    std::fs::write(&jp, serde_json::to_string_pretty(d).map_err(|e| DiagError::Other(e.to_string()))?)
-        .map_err(|e| io(&jp, e))?;
+    std::fs::write(
+        &jp,
+        serde_json::to_string_pretty(d).map_err(|e| DiagError::Other(e.to_string()))?,
+    )
+    .map_err(|e| io(&jp, e))?;
     // overlays
     let mut panels = Vec::new();
     for (c, s) in rec.sensors.iter().enumerate() {
@@ -42,9 +48,17 @@ pub fn write(out: &Path, rec: &Recording, d: &Diagnosis, ranges: &[(usize, usize
         let t: Vec<f64> = rec.columns[c].t[i0..i1].to_vec();
         panels.push(
             Panel::new(&s.name, "time (s)", s.quantity.unit())
-                .with(Series::new("recording", t.clone(), rec.columns[c].y[i0..i1].to_vec()))
+                .with(Series::new(
+                    "recording",
+                    t.clone(),
+                    rec.columns[c].y[i0..i1].to_vec(),
+                ))
                 .with(Series::new("baseline", t.clone(), d.base_pred[c].clone()))
-                .with(Series::new(&format!("explained ({})", d.verdict.mechanism), t, d.explained_pred[c].clone())),
+                .with(Series::new(
+                    &format!("explained ({})", d.verdict.mechanism),
+                    t,
+                    d.explained_pred[c].clone(),
+                )),
         );
     }
     let png = out.join("overlays.png");
@@ -93,7 +107,11 @@ pub fn write(out: &Path, rec: &Recording, d: &Diagnosis, ranges: &[(usize, usize
         for axle in 1..=4 {
             let _ = write!(h, "<tr><td>{}</td><td>{axle}</td>", s.name);
             for (lo, _) in crate::analysis::BANDS {
-                match d.cells.iter().find(|c| c.sensor == s.name && c.axle == axle && c.band_hz[0] == lo) {
+                match d
+                    .cells
+                    .iter()
+                    .find(|c| c.sensor == s.name && c.axle == axle && c.band_hz[0] == lo)
+                {
                     Some(c) => {
                         let _ = write!(
                             h,

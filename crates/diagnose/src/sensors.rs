@@ -108,15 +108,24 @@ impl SensorsFile {
                 ));
             }
             if self.sensors[..i].iter().any(|o| o.name == s.name) {
-                return Err(DiagError::invalid(&key("name"), &s.name, "names must be unique"));
+                return Err(DiagError::invalid(
+                    &key("name"),
+                    &s.name,
+                    "names must be unique",
+                ));
             }
             if !(s.position_m.is_finite() && (0.0..=10000.0).contains(&s.position_m)) {
-                return Err(DiagError::invalid(&key("position_m"), s.position_m, "0 to 10000 m"));
+                return Err(DiagError::invalid(
+                    &key("position_m"),
+                    s.position_m,
+                    "0 to 10000 m",
+                ));
             }
             if !(s.depth_m.is_finite() && (0.0..=20.0).contains(&s.depth_m)) {
                 return Err(DiagError::invalid(&key("depth_m"), s.depth_m, "0 to 20 m"));
             }
-            if !(s.sampling_rate_hz.is_finite() && (10.0..=100000.0).contains(&s.sampling_rate_hz)) {
+            if !(s.sampling_rate_hz.is_finite() && (10.0..=100000.0).contains(&s.sampling_rate_hz))
+            {
                 return Err(DiagError::invalid(
                     &key("sampling_rate_hz"),
                     s.sampling_rate_hz,
@@ -133,13 +142,20 @@ impl SensorsFile {
             for (j, f) in s.filters.iter().enumerate() {
                 let Filter::ButterworthLowpass { order, cutoff_hz } = *f;
                 if !(1..=12).contains(&order) {
-                    return Err(DiagError::invalid(&key(&format!("filters[{j}].order")), order, "1 to 12"));
+                    return Err(DiagError::invalid(
+                        &key(&format!("filters[{j}].order")),
+                        order,
+                        "1 to 12",
+                    ));
                 }
                 if !(cutoff_hz > 0.0 && cutoff_hz < 0.5 * s.sampling_rate_hz) {
                     return Err(DiagError::invalid(
                         &key(&format!("filters[{j}].cutoff_hz")),
                         cutoff_hz,
-                        &format!("between 0 and the Nyquist frequency {} Hz", 0.5 * s.sampling_rate_hz),
+                        &format!(
+                            "between 0 and the Nyquist frequency {} Hz",
+                            0.5 * s.sampling_rate_hz
+                        ),
                     ));
                 }
             }
@@ -226,7 +242,11 @@ impl Recording {
             reason: e.to_string(),
         })?;
         // union of sample times (all rates are integer divisors of the fastest)
-        let mut times: Vec<f64> = self.columns.iter().flat_map(|c| c.t.iter().copied()).collect();
+        let mut times: Vec<f64> = self
+            .columns
+            .iter()
+            .flat_map(|c| c.t.iter().copied())
+            .collect();
         times.sort_by(|a, b| a.total_cmp(b));
         times.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
         let mut out = String::from("time");
@@ -262,7 +282,10 @@ fn read_csv(path: &Path, sensors: &[SensorSpec]) -> Result<Vec<Column>> {
         path: ps.clone(),
         reason: e.to_string(),
     })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
     let (hl, header) = lines.next().ok_or_else(|| DiagError::File {
         path: ps.clone(),
         reason: "empty file".into(),
@@ -270,12 +293,15 @@ fn read_csv(path: &Path, sensors: &[SensorSpec]) -> Result<Vec<Column>> {
     let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
     let mut map = Vec::new();
     for s in sensors {
-        let c = names.iter().position(|n| *n == s.name).ok_or_else(|| DiagError::Csv {
-            path: ps.clone(),
-            line: hl + 1,
-            column: s.name.clone(),
-            reason: "sensors.toml names this column but the header lacks it".into(),
-        })?;
+        let c = names
+            .iter()
+            .position(|n| *n == s.name)
+            .ok_or_else(|| DiagError::Csv {
+                path: ps.clone(),
+                line: hl + 1,
+                column: s.name.clone(),
+                reason: "sensors.toml names this column but the header lacks it".into(),
+            })?;
         if c == 0 {
             return Err(DiagError::Csv {
                 path: ps.clone(),
@@ -286,7 +312,13 @@ fn read_csv(path: &Path, sensors: &[SensorSpec]) -> Result<Vec<Column>> {
         }
         map.push(c);
     }
-    let mut cols: Vec<Column> = sensors.iter().map(|_| Column { t: vec![], y: vec![] }).collect();
+    let mut cols: Vec<Column> = sensors
+        .iter()
+        .map(|_| Column {
+            t: vec![],
+            y: vec![],
+        })
+        .collect();
     let mut last_t = f64::NEG_INFINITY;
     for (ln, line) in lines {
         let f: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
@@ -374,13 +406,69 @@ pub fn default_sensors() -> Vec<SensorSpec> {
         filters: f,
     };
     vec![
-        s("wheel_force", Quantity::WheelForce, 24.6, 0.0, 1000.0, lp(4, 300.0)),
-        s("rail_acc", Quantity::RailAcceleration, 24.6, 0.0, 5000.0, lp(4, 2000.0)),
-        s("sleeper_acc", Quantity::SleeperAcceleration, 24.3, 0.0, 5000.0, lp(4, 500.0)),
-        s("ballast_acc", Quantity::BallastAcceleration, 24.3, 0.15, 5000.0, lp(4, 300.0)),
-        s("sleeper_disp_38", Quantity::SleeperDisplacement, 23.1, 0.0, 1000.0, lp(4, 100.0)),
-        s("sleeper_disp_40", Quantity::SleeperDisplacement, 24.3, 0.0, 1000.0, lp(4, 100.0)),
-        s("sleeper_disp_42", Quantity::SleeperDisplacement, 25.5, 0.0, 1000.0, lp(4, 100.0)),
-        s("rail_moment", Quantity::RailMoment, 24.6, 0.0, 1000.0, lp(4, 300.0)),
+        s(
+            "wheel_force",
+            Quantity::WheelForce,
+            24.6,
+            0.0,
+            1000.0,
+            lp(4, 300.0),
+        ),
+        s(
+            "rail_acc",
+            Quantity::RailAcceleration,
+            24.6,
+            0.0,
+            5000.0,
+            lp(4, 2000.0),
+        ),
+        s(
+            "sleeper_acc",
+            Quantity::SleeperAcceleration,
+            24.3,
+            0.0,
+            5000.0,
+            lp(4, 500.0),
+        ),
+        s(
+            "ballast_acc",
+            Quantity::BallastAcceleration,
+            24.3,
+            0.15,
+            5000.0,
+            lp(4, 300.0),
+        ),
+        s(
+            "sleeper_disp_38",
+            Quantity::SleeperDisplacement,
+            23.1,
+            0.0,
+            1000.0,
+            lp(4, 100.0),
+        ),
+        s(
+            "sleeper_disp_40",
+            Quantity::SleeperDisplacement,
+            24.3,
+            0.0,
+            1000.0,
+            lp(4, 100.0),
+        ),
+        s(
+            "sleeper_disp_42",
+            Quantity::SleeperDisplacement,
+            25.5,
+            0.0,
+            1000.0,
+            lp(4, 100.0),
+        ),
+        s(
+            "rail_moment",
+            Quantity::RailMoment,
+            24.6,
+            0.0,
+            1000.0,
+            lp(4, 300.0),
+        ),
     ]
 }

@@ -20,29 +20,154 @@ pub struct VCase {
 }
 
 fn c(name: &str, seed: u64, mech: Mechanism) -> VCase {
-    VCase { name: name.into(), mech, seed }
+    VCase {
+        name: name.into(),
+        mech,
+        seed,
+    }
 }
 
 /// The full set (30 mechanism cases + 3 null cases).
 pub fn all_cases() -> Vec<VCase> {
     use Mechanism::*;
-    let sr = |s: &str, f: f64, z: f64| SensorResonance { sensor: s.into(), freq_hz: f, damping_ratio: z };
+    let sr = |s: &str, f: f64, z: f64| SensorResonance {
+        sensor: s.into(),
+        freq_hz: f,
+        damping_ratio: z,
+    };
     vec![
-        c("hanging_sleeper_a", 11, HangingSleeper { sleeper: 40, gap_m: 1.0e-3 }),
-        c("hanging_sleeper_b", 12, HangingSleeper { sleeper: 39, gap_m: 0.6e-3 }),
-        c("hanging_sleeper_c", 13, HangingSleeper { sleeper: 42, gap_m: 2.0e-3 }),
-        c("support_stiffness_a", 21, SupportStiffness { x_m: 24.3, length_m: 3.0, factor: 0.5 }),
-        c("support_stiffness_b", 22, SupportStiffness { x_m: 23.6, length_m: 4.2, factor: 0.35 }),
-        c("support_stiffness_c", 23, SupportStiffness { x_m: 25.0, length_m: 3.6, factor: 2.5 }),
-        c("wheel_flat_a", 31, WheelFlat { wheel: 1, length_m: 0.06, first_contact_m: -1.0 }),
-        c("wheel_flat_b", 32, WheelFlat { wheel: 3, length_m: 0.08, first_contact_m: -1.0 }),
-        c("wheel_flat_c", 33, WheelFlat { wheel: 4, length_m: 0.05, first_contact_m: -1.0 }),
-        c("corrugation_a", 41, Corrugation { wavelength_m: 0.05, amplitude_m: 2.0e-5, phase_m: -1.0 }),
-        c("corrugation_b", 42, Corrugation { wavelength_m: 0.08, amplitude_m: 3.0e-5, phase_m: -1.0 }),
-        c("corrugation_c", 43, Corrugation { wavelength_m: 0.12, amplitude_m: 5.0e-5, phase_m: -1.0 }),
-        c("dipped_joint_a", 51, DippedJoint { x_m: 24.0, depth_m: 1.0e-3, length_m: 0.6 }),
-        c("dipped_joint_b", 52, DippedJoint { x_m: 24.9, depth_m: 2.0e-3, length_m: 1.0 }),
-        c("dipped_joint_c", 53, DippedJoint { x_m: 23.4, depth_m: 1.5e-3, length_m: 0.4 }),
+        c(
+            "hanging_sleeper_a",
+            11,
+            HangingSleeper {
+                sleeper: 40,
+                gap_m: 1.0e-3,
+            },
+        ),
+        c(
+            "hanging_sleeper_b",
+            12,
+            HangingSleeper {
+                sleeper: 39,
+                gap_m: 0.6e-3,
+            },
+        ),
+        c(
+            "hanging_sleeper_c",
+            13,
+            HangingSleeper {
+                sleeper: 42,
+                gap_m: 2.0e-3,
+            },
+        ),
+        c(
+            "support_stiffness_a",
+            21,
+            SupportStiffness {
+                x_m: 24.3,
+                length_m: 3.0,
+                factor: 0.5,
+            },
+        ),
+        c(
+            "support_stiffness_b",
+            22,
+            SupportStiffness {
+                x_m: 23.6,
+                length_m: 4.2,
+                factor: 0.35,
+            },
+        ),
+        c(
+            "support_stiffness_c",
+            23,
+            SupportStiffness {
+                x_m: 25.0,
+                length_m: 3.6,
+                factor: 2.5,
+            },
+        ),
+        c(
+            "wheel_flat_a",
+            31,
+            WheelFlat {
+                wheel: 1,
+                length_m: 0.06,
+                first_contact_m: -1.0,
+            },
+        ),
+        c(
+            "wheel_flat_b",
+            32,
+            WheelFlat {
+                wheel: 3,
+                length_m: 0.08,
+                first_contact_m: -1.0,
+            },
+        ),
+        c(
+            "wheel_flat_c",
+            33,
+            WheelFlat {
+                wheel: 4,
+                length_m: 0.05,
+                first_contact_m: -1.0,
+            },
+        ),
+        c(
+            "corrugation_a",
+            41,
+            Corrugation {
+                wavelength_m: 0.05,
+                amplitude_m: 2.0e-5,
+                phase_m: -1.0,
+            },
+        ),
+        c(
+            "corrugation_b",
+            42,
+            Corrugation {
+                wavelength_m: 0.08,
+                amplitude_m: 3.0e-5,
+                phase_m: -1.0,
+            },
+        ),
+        c(
+            "corrugation_c",
+            43,
+            Corrugation {
+                wavelength_m: 0.12,
+                amplitude_m: 5.0e-5,
+                phase_m: -1.0,
+            },
+        ),
+        c(
+            "dipped_joint_a",
+            51,
+            DippedJoint {
+                x_m: 24.0,
+                depth_m: 1.0e-3,
+                length_m: 0.6,
+            },
+        ),
+        c(
+            "dipped_joint_b",
+            52,
+            DippedJoint {
+                x_m: 24.9,
+                depth_m: 2.0e-3,
+                length_m: 1.0,
+            },
+        ),
+        c(
+            "dipped_joint_c",
+            53,
+            DippedJoint {
+                x_m: 23.4,
+                depth_m: 1.5e-3,
+                length_m: 0.4,
+            },
+        ),
         c("pad_stiffness_a", 61, PadStiffness { factor: 0.5 }),
         c("pad_stiffness_b", 62, PadStiffness { factor: 1.8 }),
         c("pad_stiffness_c", 63, PadStiffness { factor: 3.0 }),
@@ -52,9 +177,27 @@ pub fn all_cases() -> Vec<VCase> {
         c("sensor_resonance_a", 81, sr("rail_acc", 1500.0, 0.05)),
         c("sensor_resonance_b", 82, sr("sleeper_acc", 350.0, 0.08)),
         c("sensor_resonance_c", 83, sr("ballast_acc", 200.0, 0.1)),
-        c("rail_end_constraint_a", 91, RailEndConstraint { model_length_m: 4.2 }),
-        c("rail_end_constraint_b", 92, RailEndConstraint { model_length_m: 6.0 }),
-        c("rail_end_constraint_c", 93, RailEndConstraint { model_length_m: 8.4 }),
+        c(
+            "rail_end_constraint_a",
+            91,
+            RailEndConstraint {
+                model_length_m: 4.2,
+            },
+        ),
+        c(
+            "rail_end_constraint_b",
+            92,
+            RailEndConstraint {
+                model_length_m: 6.0,
+            },
+        ),
+        c(
+            "rail_end_constraint_c",
+            93,
+            RailEndConstraint {
+                model_length_m: 8.4,
+            },
+        ),
         c("none_a", 101, None),
         c("none_b", 102, None),
         c("none_c", 103, None),
@@ -63,7 +206,10 @@ pub fn all_cases() -> Vec<VCase> {
 
 /// One case per mechanism plus one null case (the test subset).
 pub fn quick_cases() -> Vec<VCase> {
-    all_cases().into_iter().filter(|c| c.name.ends_with("_a")).collect()
+    all_cases()
+        .into_iter()
+        .filter(|c| c.name.ends_with("_a"))
+        .collect()
 }
 
 pub struct Outcome {
@@ -78,7 +224,11 @@ pub struct Outcome {
 
 /// Largest relative error of the continuous parameters (positions relative to the defect's
 /// length); 1 when the mechanism or an index parameter is wrong.
-pub fn param_error(truth: &Mechanism, verdict: &std::collections::BTreeMap<String, serde_json::Value>, name: &str) -> f64 {
+pub fn param_error(
+    truth: &Mechanism,
+    verdict: &std::collections::BTreeMap<String, serde_json::Value>,
+    name: &str,
+) -> f64 {
     if name != truth.name() {
         return 1.0;
     }
@@ -101,7 +251,11 @@ pub fn param_error(truth: &Mechanism, verdict: &std::collections::BTreeMap<Strin
     let mut e: f64 = 0.0;
     for (k, t) in truth.continuous() {
         let g = verdict.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
-        let rel = if k == "x_m" { (g - t).abs() / scale_len } else { (g - t).abs() / t.abs() };
+        let rel = if k == "x_m" {
+            (g - t).abs() / scale_len
+        } else {
+            (g - t).abs() / t.abs()
+        };
         e = e.max(if rel.is_finite() { rel } else { 1.0 });
     }
     e
@@ -118,7 +272,15 @@ pub fn run_case(sc: &Scenario, c: &VCase, dir: &Path, noise: f64) -> Result<Outc
     let kv: std::collections::BTreeMap<String, String> = truth
         .params
         .iter()
-        .map(|(k, v)| (k.clone(), match v { serde_json::Value::String(s) => s.clone(), v => v.to_string() }))
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                match v {
+                    serde_json::Value::String(s) => s.clone(),
+                    v => v.to_string(),
+                },
+            )
+        })
         .collect();
     let tm = Mechanism::from_params(&truth.mechanism, &kv)?;
     Ok(Outcome {
@@ -133,30 +295,93 @@ pub fn run_case(sc: &Scenario, c: &VCase, dir: &Path, noise: f64) -> Result<Outc
 }
 
 /// Runs `cases` (in parallel) and builds the report.
-pub fn verify(sc: &Scenario, cases: &[VCase], dir: &Path, noise: f64) -> Result<(Report, Vec<Outcome>)> {
-    let outs: Vec<Result<Outcome>> = cases.par_iter().map(|c| run_case(sc, c, dir, noise)).collect();
+pub fn verify(
+    sc: &Scenario,
+    cases: &[VCase],
+    dir: &Path,
+    noise: f64,
+) -> Result<(Report, Vec<Outcome>)> {
+    let outs: Vec<Result<Outcome>> = cases
+        .par_iter()
+        .map(|c| run_case(sc, c, dir, noise))
+        .collect();
     let mut rep = Report::new("diagnose");
     let mut done = Vec::new();
     let src = "truth.json of a make-case recording (finer vtdm run, sensor chain, noise, gain and timing errors)";
     for o in outs {
         let o = o?;
         if matches!(o.truth, Mechanism::None) {
-            rep.push(Case::absolute(&format!("{}_false_positive", o.name), if o.identified { 0.0 } else { 1.0 }, 0.0, 0.0, "-", src));
+            rep.push(Case::absolute(
+                &format!("{}_false_positive", o.name),
+                if o.identified { 0.0 } else { 1.0 },
+                0.0,
+                0.0,
+                "-",
+                src,
+            ));
         } else {
-            rep.push(Case::absolute(&format!("{}_identified", o.name), if o.identified { 1.0 } else { 0.0 }, 1.0, 0.0, "-", src));
-            rep.push(Case::absolute(&format!("{}_param_error", o.name), o.param_error, 0.0, 0.25, "-", src));
-            rep.push(Case::absolute(&format!("{}_misfit_ratio", o.name), o.misfit_ratio, 0.0, 0.5, "-", src));
+            rep.push(Case::absolute(
+                &format!("{}_identified", o.name),
+                if o.identified { 1.0 } else { 0.0 },
+                1.0,
+                0.0,
+                "-",
+                src,
+            ));
+            rep.push(Case::absolute(
+                &format!("{}_param_error", o.name),
+                o.param_error,
+                0.0,
+                0.25,
+                "-",
+                src,
+            ));
+            rep.push(Case::absolute(
+                &format!("{}_misfit_ratio", o.name),
+                o.misfit_ratio,
+                0.0,
+                0.5,
+                "-",
+                src,
+            ));
         }
         done.push(o);
     }
-    let mech: Vec<&Outcome> = done.iter().filter(|o| !matches!(o.truth, Mechanism::None)).collect();
-    let null: Vec<&Outcome> = done.iter().filter(|o| matches!(o.truth, Mechanism::None)).collect();
+    let mech: Vec<&Outcome> = done
+        .iter()
+        .filter(|o| !matches!(o.truth, Mechanism::None))
+        .collect();
+    let null: Vec<&Outcome> = done
+        .iter()
+        .filter(|o| matches!(o.truth, Mechanism::None))
+        .collect();
     let nm = mech.len().max(1) as f64;
     let id_rate = mech.iter().filter(|o| o.identified).count() as f64 / nm;
     let mean_pe = mech.iter().map(|o| o.param_error).sum::<f64>() / nm;
     let fp = null.iter().filter(|o| !o.identified).count() as f64 / null.len().max(1) as f64;
-    rep.push(Case::absolute("summary_identification_rate", id_rate, 1.0, 1.0, "-", "fraction of mechanism cases identified (informational)"));
-    rep.push(Case::absolute("summary_mean_param_error", mean_pe, 0.0, 1.0, "-", "mean of the param errors (informational)"));
-    rep.push(Case::absolute("summary_false_positive_rate", fp, 0.0, 1.0, "-", "fraction of null cases with a mechanism verdict (informational)"));
+    rep.push(Case::absolute(
+        "summary_identification_rate",
+        id_rate,
+        1.0,
+        1.0,
+        "-",
+        "fraction of mechanism cases identified (informational)",
+    ));
+    rep.push(Case::absolute(
+        "summary_mean_param_error",
+        mean_pe,
+        0.0,
+        1.0,
+        "-",
+        "mean of the param errors (informational)",
+    ));
+    rep.push(Case::absolute(
+        "summary_false_positive_rate",
+        fp,
+        0.0,
+        1.0,
+        "-",
+        "fraction of null cases with a mechanism verdict (informational)",
+    ));
     Ok((rep, done))
 }

@@ -25,7 +25,10 @@ fn bad_recordings_name_line_column_or_key() {
     let d = tmp("bad");
     let rec = Recording {
         sensors: default_sensors()[..1].to_vec(),
-        columns: vec![diagnose::sensors::Column { t: (0..30).map(|i| i as f64 * 1e-3).collect(), y: vec![1.0; 30] }],
+        columns: vec![diagnose::sensors::Column {
+            t: (0..30).map(|i| i as f64 * 1e-3).collect(),
+            y: vec![1.0; 30],
+        }],
     };
     rec.write(&d).unwrap();
     assert!(Recording::read(&d).is_ok());
@@ -36,10 +39,21 @@ fn bad_recordings_name_line_column_or_key() {
     assert!(e.contains("line 2") && e.contains("wheel_force"), "{e}");
     std::fs::write(d.join("recording.csv"), &csv).unwrap();
     let toml = std::fs::read_to_string(d.join("sensors.toml")).unwrap();
-    std::fs::write(d.join("sensors.toml"), toml.replace("sampling_rate_hz = 1000.0", "sampling_rate_hz = -5.0")).unwrap();
+    std::fs::write(
+        d.join("sensors.toml"),
+        toml.replace("sampling_rate_hz = 1000.0", "sampling_rate_hz = -5.0"),
+    )
+    .unwrap();
     let e = Recording::read(&d).unwrap_err().to_string();
-    assert!(e.contains("sensors[0].sampling_rate_hz") && e.contains("-5"), "{e}");
-    std::fs::write(d.join("sensors.toml"), toml.replace("quantity = \"wheel_force\"", "quantity = \"wheel_forces\"")).unwrap();
+    assert!(
+        e.contains("sensors[0].sampling_rate_hz") && e.contains("-5"),
+        "{e}"
+    );
+    std::fs::write(
+        d.join("sensors.toml"),
+        toml.replace("quantity = \"wheel_force\"", "quantity = \"wheel_forces\""),
+    )
+    .unwrap();
     let e = Recording::read(&d).unwrap_err().to_string();
     assert!(e.contains("sensors.toml") && e.contains("quantity"), "{e}");
 }
@@ -52,21 +66,49 @@ fn every_mechanism_is_absent_at_its_zero_value() {
     let v = sc.speed();
     let base = simulate(&sc, v, &Mechanism::None, &sensors, &RUN).unwrap();
     let zeros = [
-        Mechanism::HangingSleeper { sleeper: 40, gap_m: 0.0 },
-        Mechanism::SupportStiffness { x_m: 24.3, length_m: 3.0, factor: 1.0 },
-        Mechanism::WheelFlat { wheel: 1, length_m: 0.0, first_contact_m: 20.0 },
-        Mechanism::Corrugation { wavelength_m: 0.05, amplitude_m: 0.0, phase_m: 0.01 },
-        Mechanism::DippedJoint { x_m: 24.0, depth_m: 0.0, length_m: 0.5 },
+        Mechanism::HangingSleeper {
+            sleeper: 40,
+            gap_m: 0.0,
+        },
+        Mechanism::SupportStiffness {
+            x_m: 24.3,
+            length_m: 3.0,
+            factor: 1.0,
+        },
+        Mechanism::WheelFlat {
+            wheel: 1,
+            length_m: 0.0,
+            first_contact_m: 20.0,
+        },
+        Mechanism::Corrugation {
+            wavelength_m: 0.05,
+            amplitude_m: 0.0,
+            phase_m: 0.01,
+        },
+        Mechanism::DippedJoint {
+            x_m: 24.0,
+            depth_m: 0.0,
+            length_m: 0.5,
+        },
         Mechanism::PadStiffness { factor: 1.0 },
         Mechanism::BallastDamping { factor: 1.0 },
-        Mechanism::RailEndConstraint { model_length_m: 0.0 },
+        Mechanism::RailEndConstraint {
+            model_length_m: 0.0,
+        },
     ];
     for m in &zeros {
         let s = simulate(&sc, v, m, &sensors, &RUN).unwrap();
         assert_eq!(s.raw, base.raw, "{}", m.name());
     }
     // and a non-zero value changes the outputs
-    let s = simulate(&sc, v, &Mechanism::PadStiffness { factor: 1.5 }, &sensors, &RUN).unwrap();
+    let s = simulate(
+        &sc,
+        v,
+        &Mechanism::PadStiffness { factor: 1.5 },
+        &sensors,
+        &RUN,
+    )
+    .unwrap();
     assert_ne!(s.raw, base.raw);
     let x = &base.raw[1];
     let a = chain(x, &sensors[1], 1e4, None).unwrap();
@@ -76,13 +118,26 @@ fn every_mechanism_is_absent_at_its_zero_value() {
 
 fn check(c: &VCase, sc: &Scenario, dir: &Path) {
     let o = run_case(sc, c, dir, 0.02).unwrap();
-    eprintln!("{} verdict {} perr {:.3} ratio {:.3} ({:.1} s)", o.name, o.verdict, o.param_error, o.misfit_ratio, o.seconds);
+    eprintln!(
+        "{} verdict {} perr {:.3} ratio {:.3} ({:.1} s)",
+        o.name, o.verdict, o.param_error, o.misfit_ratio, o.seconds
+    );
     if matches!(o.truth, Mechanism::None) {
         assert!(o.identified, "{}: false positive {}", o.name, o.verdict);
     } else {
         assert!(o.identified, "{}: verdict {}", o.name, o.verdict);
-        assert!(o.param_error <= 0.25, "{}: param error {}", o.name, o.param_error);
-        assert!(o.misfit_ratio <= 0.5, "{}: misfit ratio {}", o.name, o.misfit_ratio);
+        assert!(
+            o.param_error <= 0.25,
+            "{}: param error {}",
+            o.name,
+            o.param_error
+        );
+        assert!(
+            o.misfit_ratio <= 0.5,
+            "{}: misfit ratio {}",
+            o.name,
+            o.misfit_ratio
+        );
     }
 }
 

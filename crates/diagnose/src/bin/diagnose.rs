@@ -9,7 +9,10 @@ use std::path::PathBuf;
 use vtdm::Scenario;
 
 #[derive(Parser)]
-#[command(name = "diagnose", about = "Compare recordings with the vehicle-track model and explain the mismatch")]
+#[command(
+    name = "diagnose",
+    about = "Compare recordings with the vehicle-track model and explain the mismatch"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -60,7 +63,14 @@ enum Cmd {
 
 fn main() -> Result<()> {
     match Cli::parse().cmd {
-        Cmd::MakeCase { scenario, mechanism, params, noise, seed, out } => {
+        Cmd::MakeCase {
+            scenario,
+            mechanism,
+            params,
+            noise,
+            seed,
+            out,
+        } => {
             let sc = Scenario::from_file(&scenario)?;
             let mut kv = BTreeMap::new();
             for p in &params {
@@ -73,7 +83,12 @@ fn main() -> Result<()> {
             let t = diagnose::case::make_case(&sc, m, noise, seed, &out)?;
             println!("{}", serde_json::to_string_pretty(&t)?);
         }
-        Cmd::Run { scenario, recording, out, confirm } => {
+        Cmd::Run {
+            scenario,
+            recording,
+            out,
+            confirm,
+        } => {
             if let Some(c) = confirm {
                 if c == "coupled" {
                     bail!("--confirm coupled: the coupled DEM/FDM model is not available yet");
@@ -81,7 +96,8 @@ fn main() -> Result<()> {
                 bail!("--confirm {c:?}: only `coupled` is planned");
             }
             let sc = Scenario::from_file(&scenario)?;
-            let rec = Recording::read(&recording).with_context(|| format!("reading {}", recording.display()))?;
+            let rec = Recording::read(&recording)
+                .with_context(|| format!("reading {}", recording.display()))?;
             let t0 = std::time::Instant::now();
             let d = diagnose::analysis::diagnose(&sc, &rec)?;
             diagnose::report::write(&out, &rec, &d, &d.ranges)?;
@@ -95,10 +111,22 @@ fn main() -> Result<()> {
                 t0.elapsed().as_secs_f64()
             );
         }
-        Cmd::Verify { out, scenario, quick, noise } => {
+        Cmd::Verify {
+            out,
+            scenario,
+            quick,
+            noise,
+        } => {
             let sc = Scenario::from_file(&scenario)?;
-            let cases = if quick { diagnose::verify::quick_cases() } else { diagnose::verify::all_cases() };
-            let dir = out.parent().map(|p| p.join("diagnose-cases")).unwrap_or_else(|| PathBuf::from("diagnose-cases"));
+            let cases = if quick {
+                diagnose::verify::quick_cases()
+            } else {
+                diagnose::verify::all_cases()
+            };
+            let dir = out
+                .parent()
+                .map(|p| p.join("diagnose-cases"))
+                .unwrap_or_else(|| PathBuf::from("diagnose-cases"));
             let t0 = std::time::Instant::now();
             let (rep, outs) = diagnose::verify::verify(&sc, &cases, &dir, noise)?;
             for o in &outs {
@@ -107,7 +135,11 @@ fn main() -> Result<()> {
                     o.name, o.verdict, o.identified as u8, o.param_error, o.misfit_ratio, o.seconds
                 );
             }
-            eprintln!("{} cases in {:.0} s", outs.len(), t0.elapsed().as_secs_f64());
+            eprintln!(
+                "{} cases in {:.0} s",
+                outs.len(),
+                t0.elapsed().as_secs_f64()
+            );
             rep.write_json(&out)?;
             println!("{}", rep.table());
             if !rep.all_pass() {
