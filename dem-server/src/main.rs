@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+mod coupled;
 mod run;
 
 #[derive(Parser)]
@@ -39,6 +40,26 @@ enum Cmd {
         /// Bed used for the energy check.
         #[arg(long, default_value = "../shared/bench/beds/bed10k.xyr.gz")]
         bed: PathBuf,
+    },
+    /// Connects to `fdm-server serve` and runs the DEM side of a coupled scenario.
+    Connect {
+        /// Coupled scenario file (TOML with [fdm], [dem], [coupling]).
+        scenario: PathBuf,
+        /// The FDM server's host:port.
+        #[arg(long)]
+        server: String,
+        /// Output folder (default: coupling.output_dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run token (default: the DFCP_TOKEN environment variable).
+        #[arg(long)]
+        token: Option<String>,
+        /// Receive and connect timeout, s (default: coupling.timeout).
+        #[arg(long)]
+        timeout: Option<f64>,
+        /// Number of threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Times the peer benchmark (shared/bench/README.md) on a bed.
     Bench {
@@ -116,7 +137,10 @@ fn main() {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e:#}");
-            // exit codes: 2 input error, 3 I/O, 4 non-finite state, 1 other
+            // exit codes: 2 input error, 3 I/O, 4 non-finite state, 6 wire, 1 other
+            if let Some(c) = coupled::exit_code(&e) {
+                std::process::exit(c);
+            }
             match e.downcast_ref::<dem::DemError>() {
                 Some(dem::DemError::NonFinite { .. }) => 4,
                 Some(dem::DemError::Io { .. }) => 3,
@@ -138,6 +162,21 @@ fn real_main(cli: Cli) -> Result<i32> {
             }
             run::run(&scenario)?;
             Ok(0)
+        }
+        Cmd::Connect {
+            scenario,
+            server,
+            out,
+            token,
+            timeout,
+            threads,
+        } => {
+            if let Some(t) = threads {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global()?;
+            }
+            coupled::connect(&scenario, &server, out, token, timeout)
         }
         Cmd::Verify { out, no_bed, bed } => {
             let mut rep = record::Report::new("dem");

@@ -17,6 +17,9 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use fdm::{FdmError, Stage};
 
+mod coupled;
+mod verify_coupling;
+
 #[derive(Parser)]
 #[command(
     name = "fdm-server",
@@ -62,6 +65,40 @@ enum Cmd {
         #[arg(long, value_delimiter = ',', default_value = "staged,fused")]
         pipeline: Vec<String>,
     },
+    /// Serve a coupled scenario: the FDM side, waiting for `dem-server connect`.
+    Serve {
+        /// Coupled scenario file (TOML with [fdm], [dem], [coupling]).
+        scenario: PathBuf,
+        /// Address to listen on (port 0: the OS picks; printed as `LISTENING host:port`).
+        #[arg(long, default_value = "127.0.0.1:0")]
+        listen: String,
+        /// Output folder (default: coupling.output_dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run token (default: the DFCP_TOKEN environment variable).
+        #[arg(long)]
+        token: Option<String>,
+        /// Receive and accept timeout, s (default: coupling.timeout).
+        #[arg(long)]
+        timeout: Option<f64>,
+        /// Threads (default: fdm.solver.threads).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// PNG of a finished coupled run (sleeper displacement, subgrade surface stress).
+    PlotCoupled {
+        /// Output folder of the run.
+        dir: PathBuf,
+        /// FDM history channel of the surface stress.
+        #[arg(long, default_value = "surface.syy")]
+        stress: String,
+    },
+    /// The coupling verification suite (issue 4's table).
+    VerifyCoupling {
+        /// Report path.
+        #[arg(long, default_value = "target/verify/coupling.json")]
+        out: PathBuf,
+    },
     /// Mesh-refinement study (error against zone size) for Flamant, the P-wave and the Rayleigh-wave speed.
     Refine {
         /// Only this study: flamant, pwave or rayleigh (default: all).
@@ -101,12 +138,22 @@ fn main() -> ExitCode {
             pipeline,
         } => bench(&scenario, steps, &threads, &pipeline),
         Cmd::Refine { only } => refine(only.as_deref()),
+        Cmd::Serve {
+            scenario,
+            listen,
+            out,
+            token,
+            timeout,
+            threads,
+        } => coupled::serve(&scenario, &listen, out, token, timeout, threads),
+        Cmd::PlotCoupled { dir, stress } => coupled::plot(&dir, &stress),
+        Cmd::VerifyCoupling { out } => verify_coupling::run(&out),
     };
     match res {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("fdm-server: error: {e:#}");
-            ExitCode::from(exit_code(&e))
+            ExitCode::from(coupled::coupling_exit_code(&e).unwrap_or_else(|| exit_code(&e)))
         }
     }
 }

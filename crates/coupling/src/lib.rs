@@ -33,6 +33,8 @@
 mod error;
 pub mod mapping;
 mod participant;
+#[cfg(feature = "solvers")]
+pub mod solvers;
 pub mod toy;
 pub mod transport;
 

@@ -1,0 +1,787 @@
+//! The real solvers behind the coupling traits (feature `solvers`): [`FdmCoupled`] wraps an
+//! `fdm::model::Model` as the [`FdmSide`] (the paper's FLAC subgrade), [`DemCoupled`] a
+//! `dem::DemWorld` as the [`DemSide`] (the paper's PFC track), and [`CoupledScenario`] is the
+//! one TOML file both servers read: an `[fdm]` part (the FDM scenario format of
+//! `docs/parts/fdm-scenario.md`), a `[dem]` part (the DEM scenario format) and a `[coupling]`
+//! part (interface, interface contact law, slice thickness, schedule, outputs).
+//!
+//! The loop is the paper's (section 2.3, Fig. 8): the FDM sends x_n, v_n of the interface grid
+//! points; the DEM places one external wall per segment there (interface kn = ks = 1e8 N/m),
+//! steps, and returns the wall contacts; [`crate::mapping`] turns them into nodal forces per
+//! metre (lever rule, / slice thickness) which the FDM applies on its external-force path.
+//!
+//! Checkpoints are kept in memory ([`Store`]): a restart from one, in the same process, with
+//! fresh sides built from the scenario, continues bit-identically (the `restart_bit_identical`
+//! case). They are not written to disk.
+
+use crate::mapping::SegmentContact;
+use crate::{DemSide, FdmSide, SideError};
+use dem::{BodyId, DemPipeline, DemWorld, StepParams, WallId, WallMotion};
+use proto::InterfaceDescription;
+use record::{HistoryWriter, PvdSeries};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// A scenario error naming the key, the value and the allowed range.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("reading {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Parse(String),
+    #[error("{key}: {msg}")]
+    Value { key: String, msg: String },
+    #[error("fdm part: {0}")]
+    Fdm(#[from] fdm::FdmError),
+    #[error("dem part: {0}")]
+    Dem(#[from] dem::DemError),
+    #[error("output: {0}")]
+    Record(#[from] record::RecordError),
+}
+
+fn bad(key: &str, msg: String) -> ScenarioError {
+    ScenarioError::Value {
+        key: key.into(),
+        msg,
+    }
+}
+
+/// `[coupling]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    /// Coupled duration (s); steps = round(duration / dt), dt from `fdm.solver.dt` and
+    /// `dem.run.dt` (which must be equal: checked at the handshake).
+    pub duration: f64,
+    /// DEM slice thickness (m): DEM forces (N) / thickness = FDM forces (N/m).
+    pub slice_thickness: f64,
+    /// FDM grid-point group carrying the interface.
+    #[serde(default = "d_top")]
+    pub interface_group: String,
+    /// x range (m) of the interface points (the surface under the ballast).
+    pub x_range: [f64; 2],
+    /// Interface wall normal stiffness (N/m); the 1e8.
+    #[serde(default = "d_k")]
+    pub kn: f64,
+    /// Interface wall shear stiffness (N/m); the 1e8.
+    #[serde(default = "d_k")]
+    pub ks: f64,
+    /// Interface friction coefficient.
+    pub friction: f64,
+    /// Interface contact damping ratios (normal, shear), 0..1.
+    #[serde(default)]
+    pub damping: [f64; 2],
+    /// Receive timeout (s).
+    #[serde(default = "d_timeout")]
+    pub timeout: f64,
+    /// Connect / accept timeout (s).
+    #[serde(default = "d_timeout")]
+    pub connect_timeout: f64,
+    /// Coordinated checkpoint every this many steps (0: none).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+    /// Output folder (both sides write there).
+    #[serde(default = "d_out")]
+    pub output_dir: String,
+    /// Steps between history rows.
+    #[serde(default = "d_hist")]
+    pub history_every: u64,
+    /// Steps between ParaView snapshots (0: none).
+    #[serde(default)]
+    pub snapshot_every: u64,
+    /// DEM clump whose displacement is recorded as `sleeper_uy`.
+    #[serde(default)]
+    pub sleeper: Option<String>,
+}
+
+fn d_top() -> String {
+    "top".into()
+}
+fn d_k() -> f64 {
+    1e8
+}
+fn d_timeout() -> f64 {
+    30.0
+}
+fn d_out() -> String {
+    "out/coupled".into()
+}
+fn d_hist() -> u64 {
+    100
+}
+fn d_name() -> String {
+    "coupled".into()
+}
+
+/// `[wheel]`: a moving wheel-load pulse on a clump (the sleeper under a passing wheel):
+/// F(t) = -amplitude exp(-(speed (t - peak_time) / spread)^2), vertical.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelPulse {
+    /// Clump name.
+    pub clump: String,
+    /// Peak downward force (N, whole slice).
+    pub amplitude: f64,
+    /// Wheel speed (m/s).
+    pub speed: f64,
+    /// Distance over which the load spreads (m; about a sleeper spacing).
+    pub spread: f64,
+    /// Time the wheel is above the clump (s).
+    pub peak_time: f64,
+}
+
+impl WheelPulse {
+    /// Downward force at time t (N).
+    pub fn force(&self, t: f64) -> f64 {
+        let a = self.speed * (t - self.peak_time) / self.spread;
+        self.amplitude * (-a * a).exp()
+    }
+}
+
+/// The coupled scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoupledScenario {
+    /// Run name.
+    #[serde(default = "d_name")]
+    pub name: String,
+    pub coupling: CouplingSection,
+    pub fdm: fdm::scenario::Scenario,
+    pub dem: dem::scenario::Scenario,
+    #[serde(default)]
+    pub wheel: Option<WheelPulse>,
+}
+
+impl CoupledScenario {
+    pub fn from_toml(text: &str) -> Result<CoupledScenario, ScenarioError> {
+        let s: CoupledScenario =
+            toml::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        s.check()?;
+        Ok(s)
+    }
+
+    pub fn read(path: &Path) -> Result<CoupledScenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text)
+    }
+
+    fn check(&self) -> Result<(), ScenarioError> {
+        let c = &self.coupling;
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(k, format!("must be a positive number, got {v}")))
+            }
+        };
+        pos("coupling.duration", c.duration)?;
+        pos("coupling.slice_thickness", c.slice_thickness)?;
+        pos("coupling.kn", c.kn)?;
+        pos("coupling.timeout", c.timeout)?;
+        pos("coupling.connect_timeout", c.connect_timeout)?;
+        if !(c.ks.is_finite() && c.ks >= 0.0) {
+            return Err(bad("coupling.ks", format!("must be >= 0, got {}", c.ks)));
+        }
+        if !(c.friction.is_finite() && c.friction >= 0.0) {
+            return Err(bad(
+                "coupling.friction",
+                format!("must be >= 0, got {}", c.friction),
+            ));
+        }
+        for (i, d) in c.damping.iter().enumerate() {
+            if !(0.0..=1.0).contains(d) {
+                return Err(bad(
+                    &format!("coupling.damping[{i}]"),
+                    format!("must be in [0, 1], got {d}"),
+                ));
+            }
+        }
+        if !(c.x_range[0].is_finite() && c.x_range[1].is_finite() && c.x_range[0] < c.x_range[1]) {
+            return Err(bad(
+                "coupling.x_range",
+                format!(
+                    "must be [x_min, x_max] with x_min < x_max, got {:?}",
+                    c.x_range
+                ),
+            ));
+        }
+        if c.history_every == 0 {
+            return Err(bad("coupling.history_every", "must be >= 1, got 0".into()));
+        }
+        if self.fdm.solver.dt.is_none() {
+            return Err(bad(
+                "fdm.solver.dt",
+                "required in a coupled scenario (the same dt as dem.run.dt)".into(),
+            ));
+        }
+        if let Some(w) = &self.wheel {
+            pos("wheel.spread", w.spread)?;
+            if !(w.amplitude.is_finite() && w.speed.is_finite() && w.peak_time.is_finite()) {
+                return Err(bad(
+                    "wheel",
+                    "amplitude, speed, peak_time must be finite".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The FDM step (s).
+    pub fn fdm_dt(&self) -> f64 {
+        self.fdm.solver.dt.unwrap_or(f64::NAN)
+    }
+
+    /// Steps of the coupled run (with the FDM's dt).
+    pub fn steps(&self) -> u64 {
+        (self.coupling.duration / self.fdm_dt()).round() as u64
+    }
+
+    /// The end schedule of the FDM server.
+    pub fn schedule(&self) -> crate::Schedule {
+        crate::Schedule::every(0, self.steps(), self.coupling.checkpoint_every)
+    }
+
+    /// TCP options from the scenario.
+    pub fn tcp_options(&self) -> crate::TcpOptions {
+        crate::TcpOptions {
+            timeout: std::time::Duration::from_secs_f64(self.coupling.timeout),
+            connect_timeout: std::time::Duration::from_secs_f64(self.coupling.connect_timeout),
+            ..Default::default()
+        }
+    }
+}
+
+/// In-memory checkpoints, shared between the sides built for a restart.
+pub type Store<T> = Arc<Mutex<HashMap<String, T>>>;
+
+/// One history row kept in memory: (step, values).
+pub type Row = (u64, Vec<f64>);
+
+struct Outputs {
+    hist: Option<HistoryWriter>,
+    series: Option<PvdSeries>,
+    hist_path: PathBuf,
+}
+
+impl Outputs {
+    fn new(
+        dir: Option<&Path>,
+        base: &str,
+        channels: &[(String, String)],
+        snapshots: bool,
+    ) -> Result<Option<Outputs>, ScenarioError> {
+        let Some(dir) = dir else { return Ok(None) };
+        std::fs::create_dir_all(dir).map_err(|source| ScenarioError::Io {
+            path: dir.display().to_string(),
+            source,
+        })?;
+        let ch: Vec<(&str, &str)> = channels
+            .iter()
+            .map(|(a, b)| (a.as_str(), b.as_str()))
+            .collect();
+        let hist_path = dir.join(format!("{base}_history.h5"));
+        let hist = HistoryWriter::create(&hist_path, &ch)?;
+        let series = if snapshots {
+            Some(PvdSeries::new(dir, base)?)
+        } else {
+            None
+        };
+        Ok(Some(Outputs {
+            hist: Some(hist),
+            series,
+            hist_path,
+        }))
+    }
+
+    /// Closes the history and writes its CSV twin.
+    fn finish(&mut self) -> Result<(), record::RecordError> {
+        if let Some(h) = self.hist.take() {
+            h.finish()?;
+            let hist = record::read_history(&self.hist_path)?;
+            hist.write_csv(&self.hist_path.with_extension("csv"))?;
+        }
+        Ok(())
+    }
+}
+
+/// The FDM side: a prepared `fdm` model (geostatic stage done) and its interface points.
+pub struct FdmCoupled {
+    pub model: fdm::model::Model,
+    pub dt: f64,
+    /// Model steps (and time) of the geostatic stage: the coupled step is `model.steps - base`.
+    base: u64,
+    base_time: f64,
+    /// Interface grid points, left to right.
+    pub gps: Vec<u32>,
+    probes: Vec<fdm::scenario::Probe>,
+    /// Last applied interface forces (N/m).
+    forces: Vec<[f64; 2]>,
+    pending: Option<fdm::FdmError>,
+    history_every: u64,
+    snapshot_every: u64,
+    out: Option<Outputs>,
+    /// History rows in memory (for comparisons).
+    pub rows: Vec<Row>,
+    /// Checkpoints.
+    pub store: Store<(fdm::model::Model, Vec<[f64; 2]>)>,
+    scratch: Vec<f64>,
+}
+
+/// History channels of the FDM side: the probes, then the interface resultant.
+pub fn fdm_channels(probes: &[fdm::scenario::Probe]) -> Vec<(String, String)> {
+    let mut ch: Vec<(String, String)> = fdm::run::probe_channels(probes)
+        .into_iter()
+        .map(|(a, b)| (a, b.to_string()))
+        .collect();
+    ch.push(("interface_fx".into(), "N/m".into()));
+    ch.push(("interface_fy".into(), "N/m".into()));
+    ch.push(("kinetic_energy".into(), "J/m".into()));
+    ch
+}
+
+impl FdmCoupled {
+    /// Builds the model through its geostatic stage; outputs in `out` (None: none).
+    pub fn new(
+        sc: &CoupledScenario,
+        out: Option<&Path>,
+        log: &mut dyn FnMut(&str),
+    ) -> Result<FdmCoupled, ScenarioError> {
+        let mut f = sc.fdm.clone();
+        f.solver.duration = sc.coupling.duration;
+        let checked = f.check()?;
+        let prep = fdm::run::prepare(&checked, log)?;
+        let model = prep.model;
+        let (model_steps, model_time) = (model.steps, model.time);
+        let dt = sc.fdm_dt();
+        let group = model.group(&sc.coupling.interface_group)?;
+        let [x0, x1] = sc.coupling.x_range;
+        let mut gps: Vec<u32> = group
+            .iter()
+            .copied()
+            .filter(|&n| {
+                let x = model.x_current(n as usize)[0];
+                x >= x0 - 1e-9 && x <= x1 + 1e-9
+            })
+            .collect();
+        gps.sort_by(|a, b| {
+            model.x_current(*a as usize)[0].total_cmp(&model.x_current(*b as usize)[0])
+        });
+        if gps.len() < 2 {
+            return Err(bad(
+                "coupling.x_range",
+                format!(
+                    "{:?} holds {} grid points of group {:?}; the interface needs at least 2",
+                    sc.coupling.x_range,
+                    gps.len(),
+                    sc.coupling.interface_group
+                ),
+            ));
+        }
+        let probes = prep.probes;
+        let ch = fdm_channels(&probes);
+        let outputs = Outputs::new(out, "fdm", &ch, sc.coupling.snapshot_every > 0)?;
+        let n = gps.len();
+        let mut s = FdmCoupled {
+            model,
+            dt,
+            base: model_steps,
+            base_time: model_time,
+            gps,
+            probes,
+            forces: vec![[0.0; 2]; n],
+            pending: None,
+            history_every: sc.coupling.history_every,
+            snapshot_every: sc.coupling.snapshot_every,
+            out: outputs,
+            rows: Vec::new(),
+            store: Arc::default(),
+            scratch: Vec::new(),
+        };
+        s.output()?;
+        Ok(s)
+    }
+
+    fn row(&mut self) -> Vec<f64> {
+        fdm::run::probe_values(&self.model, &self.probes, &mut self.scratch);
+        let mut v = self.scratch.clone();
+        let (fx, fy) = self
+            .forces
+            .iter()
+            .fold((0.0, 0.0), |(a, b), f| (a + f[0], b + f[1]));
+        v.extend([fx, fy, self.model.kinetic_energy()]);
+        v
+    }
+
+    /// Coupled time (s): 0 at the start of the coupled stage.
+    pub fn coupled_time(&self) -> f64 {
+        self.model.time - self.base_time
+    }
+
+    fn output(&mut self) -> Result<(), record::RecordError> {
+        let k = self.model.steps - self.base;
+        if k % self.history_every == 0 {
+            let row = self.row();
+            let t = self.coupled_time();
+            if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
+                h.append(t, &row)?;
+                if k % (self.history_every * 50) == 0 {
+                    h.flush()?;
+                }
+            }
+            self.rows.push((k, row));
+        }
+        if self.snapshot_every > 0 && k % self.snapshot_every == 0 {
+            let t = self.coupled_time();
+            if let Some(s) = self.out.as_mut().and_then(|o| o.series.as_mut()) {
+                s.add(t, &fdm::run::snapshot(&self.model))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Flushes and closes the outputs (HDF5 + CSV).
+    pub fn finish(&mut self) -> Result<(), record::RecordError> {
+        if let Some(o) = self.out.as_mut() {
+            o.finish()?;
+        }
+        Ok(())
+    }
+}
+
+impl FdmSide for FdmCoupled {
+    fn interface(&self) -> InterfaceDescription {
+        let (coords, _) = self.model.gp_state(&self.gps);
+        InterfaceDescription {
+            ids: self.gps.clone(),
+            coords,
+            // left to right: the DEM domain (above) lies to the left of a -> b
+            segments: (0..self.gps.len() as u32 - 1).map(|i| [i, i + 1]).collect(),
+        }
+    }
+    fn step(&self) -> u64 {
+        self.model.steps - self.base
+    }
+    fn time(&self) -> f64 {
+        self.coupled_time()
+    }
+    fn state(&self) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        self.model.gp_state(&self.gps)
+    }
+    fn apply_forces(&mut self, forces: &[[f64; 2]]) {
+        self.forces.copy_from_slice(forces);
+        if let Err(e) = self.model.apply_nodal_forces(&self.gps, forces) {
+            self.pending = Some(e);
+        }
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        if let Some(e) = self.pending.take() {
+            return Err(Box::new(e));
+        }
+        self.model.step(self.dt);
+        self.output()?;
+        Ok(())
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        self.store
+            .lock()
+            .map_err(|_| "checkpoint store poisoned")?
+            .insert(tag.into(), (self.model.clone(), self.forces.clone()));
+        Ok(())
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        let (m, f) = self
+            .store
+            .lock()
+            .map_err(|_| "checkpoint store poisoned")?
+            .get(tag)
+            .cloned()
+            .ok_or_else(|| format!("no FDM checkpoint {tag:?}"))?;
+        self.model = m;
+        self.forces = f;
+        Ok(())
+    }
+}
+
+/// The DEM side: the scenario's world plus one external wall per interface segment.
+pub struct DemCoupled {
+    pub world: DemWorld,
+    pub pipe: DemPipeline,
+    pub params: StepParams,
+    pub dt: f64,
+    pub steps: u64,
+    /// First interface wall id; the walls are contiguous.
+    first_wall: u32,
+    n_walls: u32,
+    segments: Vec<[u32; 2]>,
+    kn: f64,
+    ks: f64,
+    friction: f64,
+    damping: [f64; 2],
+    wheel: Option<(BodyId, WheelPulse)>,
+    /// Sleeper body and its initial height.
+    sleeper: Option<(usize, f64)>,
+    history_every: u64,
+    snapshot_every: u64,
+    out: Option<Outputs>,
+    pub rows: Vec<Row>,
+    pub store: Store<(DemWorld, DemPipeline, u64, u32, u32)>,
+}
+
+/// History channels of the DEM side.
+pub fn dem_channels() -> Vec<(String, String)> {
+    [
+        ("kinetic_energy", "J"),
+        ("sleeper_uy", "m"),
+        ("sleeper_vy", "m/s"),
+        ("wheel_force", "N"),
+        ("interface_fx", "N"),
+        ("interface_fy", "N"),
+    ]
+    .iter()
+    .map(|(a, b)| (a.to_string(), b.to_string()))
+    .collect()
+}
+
+impl DemCoupled {
+    pub fn new(sc: &CoupledScenario, out: Option<&Path>) -> Result<DemCoupled, ScenarioError> {
+        let mut d = sc.dem.clone();
+        d.run.duration = sc.coupling.duration;
+        let m = d.build()?;
+        let find = |name: &str, key: &str| {
+            m.clumps
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, b)| *b)
+                .ok_or_else(|| {
+                    bad(
+                        key,
+                        format!(
+                            "no clump named {name:?} (clumps: {:?})",
+                            m.clumps.iter().map(|c| &c.0).collect::<Vec<_>>()
+                        ),
+                    )
+                })
+        };
+        let wheel = match &sc.wheel {
+            Some(w) => Some((BodyId(find(&w.clump, "wheel.clump")? as u32), w.clone())),
+            None => None,
+        };
+        let sleeper = match &sc.coupling.sleeper {
+            Some(s) => {
+                let b = find(s, "coupling.sleeper")?;
+                Some((b, m.world.bodies.pos[b][1]))
+            }
+            None => None,
+        };
+        let mut pipe = DemPipeline::new();
+        pipe.moving_loads = m.moving_loads;
+        let c = &sc.coupling;
+        let outputs = Outputs::new(out, "dem", &dem_channels(), c.snapshot_every > 0)?;
+        Ok(DemCoupled {
+            world: m.world,
+            pipe,
+            params: m.params,
+            dt: d.run.dt,
+            steps: 0,
+            first_wall: 0,
+            n_walls: 0,
+            segments: Vec::new(),
+            kn: c.kn,
+            ks: c.ks,
+            friction: c.friction,
+            damping: c.damping,
+            wheel,
+            sleeper,
+            history_every: c.history_every,
+            snapshot_every: c.snapshot_every,
+            out: outputs,
+            rows: Vec::new(),
+            store: Arc::default(),
+        })
+    }
+
+    fn wheel_force(&self) -> f64 {
+        self.wheel
+            .as_ref()
+            .map(|(_, w)| w.force(self.steps as f64 * self.dt))
+            .unwrap_or(0.0)
+    }
+
+    fn interface_resultant(&self) -> [f64; 2] {
+        let mut f = [0.0; 2];
+        for c in self.interface_contacts() {
+            f[0] += c.force[0];
+            f[1] += c.force[1];
+        }
+        f
+    }
+
+    fn row(&self) -> Vec<f64> {
+        let w = &self.world;
+        let (uy, vy) = match self.sleeper {
+            Some((b, y0)) => (w.bodies.pos[b][1] - y0, w.bodies.vel[b][1]),
+            None => (0.0, 0.0),
+        };
+        let f = self.interface_resultant();
+        vec![w.kinetic_energy(), uy, vy, self.wheel_force(), f[0], f[1]]
+    }
+
+    fn output(&mut self) -> Result<(), record::RecordError> {
+        let k = self.steps;
+        if k % self.history_every == 0 {
+            let row = self.row();
+            if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
+                h.append(k as f64 * self.dt, &row)?;
+                if k % (self.history_every * 50) == 0 {
+                    h.flush()?;
+                }
+            }
+            self.rows.push((k, row));
+        }
+        if self.snapshot_every > 0 && k % self.snapshot_every == 0 {
+            let piece = disk_piece(&self.world);
+            if let Some(s) = self.out.as_mut().and_then(|o| o.series.as_mut()) {
+                s.add(k as f64 * self.dt, &piece)?;
+            }
+        }
+        Ok(())
+    }
+
+    pub fn finish(&mut self) -> Result<(), record::RecordError> {
+        if let Some(o) = self.out.as_mut() {
+            o.finish()?;
+        }
+        Ok(())
+    }
+}
+
+/// Disks as vertices with radius and velocity (ParaView: Glyph by radius).
+pub fn disk_piece(w: &DemWorld) -> record::Piece {
+    let mut p = record::Piece::vertices(w.disks.pos.clone());
+    let vel: Vec<[f64; 2]> = w
+        .disks
+        .body
+        .iter()
+        .map(|&b| w.bodies.vel[b as usize])
+        .collect();
+    let body: Vec<f64> = w.disks.body.iter().map(|&b| b as f64).collect();
+    p.point_data = vec![
+        record::Field::scalar("radius", w.disks.radius.clone()),
+        record::Field::scalar("body_id", body),
+        record::Field::vector2("velocity", &vel),
+    ];
+    p
+}
+
+impl DemSide for DemCoupled {
+    fn step(&self) -> u64 {
+        self.steps
+    }
+    fn set_up_interface(&mut self, desc: &InterfaceDescription) -> Result<(), SideError> {
+        if self.n_walls > 0 {
+            // restored from a checkpoint: the walls are in the world already
+            if self.n_walls as usize != desc.segments.len() {
+                return Err(format!(
+                    "the checkpoint has {} interface walls, the FDM sent {} segments",
+                    self.n_walls,
+                    desc.segments.len()
+                )
+                .into());
+            }
+            self.segments = desc.segments.clone();
+            return Ok(());
+        }
+        self.first_wall = self.world.walls.len() as u32;
+        for s in &desc.segments {
+            let (a, b) = (desc.coords[s[0] as usize], desc.coords[s[1] as usize]);
+            self.world.add_wall(
+                a,
+                b,
+                self.kn,
+                self.ks,
+                self.friction,
+                self.damping,
+                WallMotion::External,
+            )?;
+        }
+        self.n_walls = desc.segments.len() as u32;
+        self.segments = desc.segments.clone();
+        Ok(())
+    }
+    fn set_interface(&mut self, coords: &[[f64; 2]], velocities: &[[f64; 2]]) {
+        for (k, s) in self.segments.iter().enumerate() {
+            let (a, b) = (s[0] as usize, s[1] as usize);
+            self.world.set_wall(
+                WallId(self.first_wall + k as u32),
+                [coords[a], coords[b]],
+                [velocities[a], velocities[b]],
+            );
+        }
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        if let Some((b, _)) = &self.wheel {
+            let f = self.wheel_force();
+            self.world.set_applied_force(*b, [0.0, -f]);
+        }
+        self.pipe.step(&self.params, &mut self.world)?;
+        self.steps += 1;
+        if self.steps % 100 == 0 {
+            dem::check_finite(&self.world)?;
+        }
+        self.output()?;
+        Ok(())
+    }
+    fn interface_contacts(&self) -> Vec<SegmentContact> {
+        let (lo, hi) = (self.first_wall, self.first_wall + self.n_walls);
+        self.world
+            .contacts
+            .wall
+            .iter()
+            .filter(|c| c.wall >= lo && c.wall < hi && (c.f[0] != 0.0 || c.f[1] != 0.0))
+            .map(|c| SegmentContact {
+                segment: c.wall - lo,
+                point: c.point,
+                force: [-c.f[0], -c.f[1]],
+            })
+            .collect()
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        self.store
+            .lock()
+            .map_err(|_| "checkpoint store poisoned")?
+            .insert(
+                tag.into(),
+                (
+                    self.world.clone(),
+                    self.pipe.clone(),
+                    self.steps,
+                    self.first_wall,
+                    self.n_walls,
+                ),
+            );
+        Ok(())
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        let (w, p, s, first, n) = self
+            .store
+            .lock()
+            .map_err(|_| "checkpoint store poisoned")?
+            .get(tag)
+            .cloned()
+            .ok_or_else(|| format!("no DEM checkpoint {tag:?}"))?;
+        self.world = w;
+        self.pipe = p;
+        self.steps = s;
+        self.first_wall = first;
+        self.n_walls = n;
+        Ok(())
+    }
+}

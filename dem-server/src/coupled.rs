@@ -1,0 +1,88 @@
+//! `dem-server connect`: the DEM side of a coupled run (the paper's PFC, section 2.3, Fig. 8).
+
+use anyhow::{Context, Result};
+use coupling::solvers::{CoupledScenario, DemCoupled};
+use coupling::{CouplingError, SideConfig};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+pub fn connect(
+    path: &Path,
+    server: &str,
+    out: Option<PathBuf>,
+    token_flag: Option<String>,
+    timeout: Option<f64>,
+) -> Result<i32> {
+    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
+    let token = match token_flag.or_else(|| std::env::var("DFCP_TOKEN").ok()) {
+        Some(t) if !t.is_empty() => t,
+        _ => anyhow::bail!(
+            "no run token: pass --token or set DFCP_TOKEN (the launcher hands the same one to both sides)"
+        ),
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from(&sc.coupling.output_dir));
+    let mut opts = sc.tcp_options();
+    if let Some(t) = timeout {
+        anyhow::ensure!(
+            t.is_finite() && t > 0.0,
+            "--timeout must be a positive number of seconds, got {t}"
+        );
+        opts.timeout = Duration::from_secs_f64(t);
+        opts.connect_timeout = Duration::from_secs_f64(t);
+    }
+    let addr = server
+        .parse()
+        .with_context(|| format!("--server {server:?} is not host:port"))?;
+    let mut side =
+        DemCoupled::new(&sc, Some(&out)).with_context(|| format!("scenario {}", path.display()))?;
+    let cfg = SideConfig::new(
+        concat!("dem-server ", env!("CARGO_PKG_VERSION")),
+        side.dt,
+        sc.coupling.slice_thickness,
+        &token,
+    );
+    eprintln!(
+        "dem: {} disks, {} bodies, dt {:e} s; connecting to {addr}",
+        side.world.disks.len(),
+        side.world.bodies.len(),
+        side.dt
+    );
+    let t0 = std::time::Instant::now();
+    let res = coupling::connect_and_run_dem(addr, &opts, &mut side, &cfg);
+    let fin = side.finish();
+    let summary = res?;
+    fin?;
+    let t = summary.timings;
+    let per = |d: Duration| 1e6 * d.as_secs_f64() / t.steps.max(1) as f64;
+    eprintln!(
+        "dem: {} steps in {:.2} s with {}; per step: solver {:.1} us, wire (incl. waiting for the FDM) {:.1} us",
+        summary.end_step,
+        t0.elapsed().as_secs_f64(),
+        summary.peer.solver_name,
+        per(t.solver),
+        per(t.wire)
+    );
+    std::fs::write(
+        out.join("dem_timings.txt"),
+        format!(
+            "steps {}\nsolver_s {:.6}\nwire_s {:.6}\n",
+            t.steps,
+            t.solver.as_secs_f64(),
+            t.wire.as_secs_f64()
+        ),
+    )
+    .ok();
+    eprintln!("dem: outputs in {}", out.display());
+    Ok(0)
+}
+
+/// Exit code of a coupling error (docs/parts/coupling-wiring.md).
+pub fn exit_code(e: &anyhow::Error) -> Option<i32> {
+    use CouplingError::*;
+    e.downcast_ref::<CouplingError>().map(|c| match c {
+        Handshake { .. } | Config(_) => 2,
+        NonFinite { .. } | Solver { .. } => 4,
+        Mapping { .. } => 5,
+        _ => 6,
+    })
+}

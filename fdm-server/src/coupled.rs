@@ -1,0 +1,165 @@
+//! `fdm-server serve`: the FDM side of a coupled run (the paper's FLAC, section 2.3, Fig. 8),
+//! and `plot-coupled`, the PNG of a finished run.
+
+use anyhow::Context;
+use coupling::solvers::{CoupledScenario, FdmCoupled};
+use coupling::{CouplingError, SideConfig, TcpServer};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The run token: the flag, else `DFCP_TOKEN` (set by scripts/run-coupled.sh).
+pub fn token(flag: Option<String>) -> anyhow::Result<String> {
+    match flag.or_else(|| std::env::var("DFCP_TOKEN").ok()) {
+        Some(t) if !t.is_empty() => Ok(t),
+        _ => anyhow::bail!(
+            "no run token: pass --token or set DFCP_TOKEN (the launcher hands the same one to both sides)"
+        ),
+    }
+}
+
+/// Exit code of a coupling error (docs/parts/coupling-wiring.md).
+pub fn coupling_exit_code(e: &anyhow::Error) -> Option<u8> {
+    use CouplingError::*;
+    e.downcast_ref::<CouplingError>().map(|c| match c {
+        Handshake { .. } | Config(_) => 2,
+        NonFinite { .. } => 4,
+        Solver { .. } => 4,
+        Mapping { .. } => 5,
+        _ => 6,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn serve(
+    path: &Path,
+    listen: &str,
+    out: Option<PathBuf>,
+    token_flag: Option<String>,
+    timeout: Option<f64>,
+    threads: Option<usize>,
+) -> anyhow::Result<u8> {
+    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
+    let token = token(token_flag)?;
+    let out = out.unwrap_or_else(|| PathBuf::from(&sc.coupling.output_dir));
+    let mut opts = sc.tcp_options();
+    if let Some(t) = timeout {
+        anyhow::ensure!(
+            t.is_finite() && t > 0.0,
+            "--timeout must be a positive number of seconds, got {t}"
+        );
+        opts.timeout = Duration::from_secs_f64(t);
+        opts.connect_timeout = Duration::from_secs_f64(t);
+    }
+    let addr = listen
+        .parse()
+        .with_context(|| format!("--listen {listen:?} is not host:port"))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(sc.fdm.solver.threads))
+        .build()?;
+    pool.install(|| {
+        let mut side = FdmCoupled::new(&sc, Some(&out), &mut |m| eprintln!("fdm: {m}"))
+            .with_context(|| format!("scenario {}", path.display()))?;
+        let server = TcpServer::bind(addr, opts).map_err(|source| CouplingError::Transport {
+            step: 0,
+            what: "listening",
+            source,
+        })?;
+        let local = server.local_addr().map_err(|source| CouplingError::Transport {
+            step: 0,
+            what: "listening",
+            source,
+        })?;
+        println!("LISTENING {local}");
+        std::io::stdout().flush().ok();
+        let cfg = SideConfig::new(
+            concat!("fdm-server ", env!("CARGO_PKG_VERSION")),
+            side.dt,
+            sc.coupling.slice_thickness,
+            &token,
+        );
+        let sched = sc.schedule();
+        eprintln!(
+            "fdm: {} zones, {} interface points, dt {:e} s, {} steps; waiting for the DEM client on {local}",
+            side.model.grid.n_zones(),
+            side.gps.len(),
+            side.dt,
+            sched.end_step
+        );
+        let t0 = std::time::Instant::now();
+        let res = coupling::serve_fdm_tcp(&server, &mut side, &cfg, &sched);
+        // outputs are valid up to the last completed output step, whatever happened
+        let fin = side.finish();
+        let summary = res?;
+        fin?;
+        let t = summary.timings;
+        let per = |d: Duration| 1e6 * d.as_secs_f64() / t.steps.max(1) as f64;
+        let msg = format!(
+            "fdm: {} steps in {:.2} s with {}; per step: solver {:.1} us, wire (incl. waiting for the DEM) {:.1} us",
+            summary.end_step,
+            t0.elapsed().as_secs_f64(),
+            summary.peer.solver_name,
+            per(t.solver),
+            per(t.wire)
+        );
+        eprintln!("{msg}");
+        std::fs::write(
+            out.join("fdm_timings.txt"),
+            format!("steps {}\nsolver_s {:.6}\nwire_s {:.6}\n", t.steps, t.solver.as_secs_f64(), t.wire.as_secs_f64()),
+        )
+        .ok();
+        eprintln!("fdm: outputs in {}", out.display());
+        Ok(0)
+    })
+}
+
+/// PNG of sleeper displacement and subgrade surface stress against time, from the two
+/// histories of a finished run.
+pub fn plot(dir: &Path, stress_channel: &str) -> anyhow::Result<u8> {
+    let fh = record::read_history(&dir.join("fdm_history.h5"))
+        .with_context(|| format!("reading {}", dir.join("fdm_history.h5").display()))?;
+    let dh = record::read_history(&dir.join("dem_history.h5"))
+        .with_context(|| format!("reading {}", dir.join("dem_history.h5").display()))?;
+    let ch = |h: &record::History, n: &str, f: &Path| -> anyhow::Result<Vec<f64>> {
+        Ok(h.channel(n)
+            .with_context(|| format!("{} has no channel {n:?}", f.display()))?
+            .values
+            .clone())
+    };
+    let uy: Vec<f64> = ch(&dh, "sleeper_uy", &dir.join("dem_history.h5"))?
+        .iter()
+        .map(|v| 1e3 * v)
+        .collect();
+    let wheel: Vec<f64> = ch(&dh, "wheel_force", &dir.join("dem_history.h5"))?
+        .iter()
+        .map(|v| 1e-3 * v)
+        .collect();
+    let syy: Vec<f64> = ch(&fh, stress_channel, &dir.join("fdm_history.h5"))?
+        .iter()
+        .map(|v| 1e-3 * v)
+        .collect();
+    use record::plot::{Panel, Series};
+    let png = dir.join("coupled.png");
+    record::plot::write_png(
+        &png,
+        &[
+            Panel::new("Wheel-load pulse on the sleeper", "time (s)", "force (kN)")
+                .with(Series::new("wheel force", dh.time.clone(), wheel)),
+            Panel::new("Sleeper vertical displacement", "time (s)", "u_y (mm)").with(Series::new(
+                "sleeper",
+                dh.time.clone(),
+                uy,
+            )),
+            Panel::new(
+                "Subgrade surface stress under the sleeper",
+                "time (s)",
+                "s_yy (kPa, tension +)",
+            )
+            .with(Series::new(stress_channel, fh.time.clone(), syy)),
+        ],
+        1000,
+        1000,
+    )?;
+    eprintln!("wrote {}", png.display());
+    Ok(0)
+}
