@@ -30,6 +30,8 @@
 //! # Ok(()) }
 //! ```
 
+#[cfg(feature = "solvers")]
+pub mod cases;
 mod error;
 pub mod mapping;
 mod participant;

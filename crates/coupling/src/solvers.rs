@@ -427,18 +427,18 @@ impl FdmCoupled {
 
     fn output(&mut self) -> Result<(), record::RecordError> {
         let k = self.model.steps - self.base;
-        if k % self.history_every == 0 {
+        if k.is_multiple_of(self.history_every) {
             let row = self.row();
             let t = self.coupled_time();
             if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
                 h.append(t, &row)?;
-                if k % (self.history_every * 50) == 0 {
+                if k.is_multiple_of(self.history_every * 50) {
                     h.flush()?;
                 }
             }
             self.rows.push((k, row));
         }
-        if self.snapshot_every > 0 && k % self.snapshot_every == 0 {
+        if self.snapshot_every > 0 && k.is_multiple_of(self.snapshot_every) {
             let t = self.coupled_time();
             if let Some(s) = self.out.as_mut().and_then(|o| o.series.as_mut()) {
                 s.add(t, &fdm::run::snapshot(&self.model))?;
@@ -636,17 +636,17 @@ impl DemCoupled {
 
     fn output(&mut self) -> Result<(), record::RecordError> {
         let k = self.steps;
-        if k % self.history_every == 0 {
+        if k.is_multiple_of(self.history_every) {
             let row = self.row();
             if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
                 h.append(k as f64 * self.dt, &row)?;
-                if k % (self.history_every * 50) == 0 {
+                if k.is_multiple_of(self.history_every * 50) {
                     h.flush()?;
                 }
             }
             self.rows.push((k, row));
         }
-        if self.snapshot_every > 0 && k % self.snapshot_every == 0 {
+        if self.snapshot_every > 0 && k.is_multiple_of(self.snapshot_every) {
             let piece = disk_piece(&self.world);
             if let Some(s) = self.out.as_mut().and_then(|o| o.series.as_mut()) {
                 s.add(k as f64 * self.dt, &piece)?;
@@ -733,7 +733,7 @@ impl DemSide for DemCoupled {
         }
         self.pipe.step(&self.params, &mut self.world)?;
         self.steps += 1;
-        if self.steps % 100 == 0 {
+        if self.steps.is_multiple_of(100) {
             dem::check_finite(&self.world)?;
         }
         self.output()?;

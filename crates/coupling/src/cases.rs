@@ -1,0 +1,462 @@
+//! Issue 4's verification cases with the real solvers (feature `solvers`), shared by
+//! `fdm-server verify-coupling` and the tests (the same tolerances).
+
+use crate::solvers::{CoupledScenario, DemCoupled, FdmCoupled, Row};
+use crate::{
+    connect_and_run_dem, mapping::uniform_pressure_forces, run_in_process, serve_fdm_tcp, FdmSide,
+    Schedule, SideConfig, TcpOptions, TcpServer,
+};
+use record::Case;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+type R<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+const TOKEN: &str = "verify-coupling-token";
+
+/// The quick scenario's text (scenarios/coupled/quick.toml) with a shorter duration.
+pub fn quick_scenario(root: &Path, duration: f64) -> R<CoupledScenario> {
+    let mut sc = CoupledScenario::read(&root.join("scenarios/coupled/quick.toml"))?;
+    sc.coupling.duration = duration;
+    sc.coupling.history_every = 10;
+    sc.coupling.snapshot_every = 0;
+    Ok(sc)
+}
+
+fn cfgs(sc: &CoupledScenario, f: &FdmCoupled, d: &DemCoupled) -> (SideConfig, SideConfig) {
+    (
+        SideConfig::new("fdm verify", f.dt, sc.coupling.slice_thickness, TOKEN),
+        SideConfig::new("dem verify", d.dt, sc.coupling.slice_thickness, TOKEN),
+    )
+}
+
+fn sides(sc: &CoupledScenario) -> R<(FdmCoupled, DemCoupled)> {
+    Ok((
+        FdmCoupled::new(sc, None, &mut |_| {})?,
+        DemCoupled::new(sc, None)?,
+    ))
+}
+
+/// Both sides in one process over the in-memory channel.
+pub fn in_process(sc: &CoupledScenario, sched: &Schedule) -> R<(FdmCoupled, DemCoupled)> {
+    let (mut f, mut d) = sides(sc)?;
+    let (cf, cd) = cfgs(sc, &f, &d);
+    let (a, b) = run_in_process(&mut f, &mut d, &cf, &cd, sched, Duration::from_secs(60));
+    a?;
+    b?;
+    Ok((f, d))
+}
+
+fn opts() -> TcpOptions {
+    TcpOptions {
+        timeout: Duration::from_secs(60),
+        connect_timeout: Duration::from_secs(30),
+        ..Default::default()
+    }
+}
+
+/// Both sides over loopback TCP (the FDM server on a thread).
+pub fn over_tcp(sc: &CoupledScenario) -> R<(FdmCoupled, DemCoupled)> {
+    let (mut f, mut d) = sides(sc)?;
+    let (cf, cd) = cfgs(sc, &f, &d);
+    let server = TcpServer::bind("127.0.0.1:0".parse()?, opts())?;
+    let addr = server.local_addr()?;
+    let sched = sc.schedule();
+    let (a, b) = std::thread::scope(|s| {
+        let h = s.spawn(|| serve_fdm_tcp(&server, &mut f, &cf, &sched));
+        let b = connect_and_run_dem(addr, &opts(), &mut d, &cd);
+        (h.join(), b)
+    });
+    a.map_err(|_| "the FDM thread panicked")??;
+    b?;
+    Ok((f, d))
+}
+
+/// Largest absolute difference of two row sets over their common steps (infinite when a
+/// row set is empty or a step is missing).
+pub fn rows_diff(a: &[Row], b: &[Row]) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut matched = 0;
+    for (s, v) in b {
+        let Some((_, u)) = a.iter().find(|(t, _)| t == s) else {
+            continue;
+        };
+        matched += 1;
+        for (x, y) in u.iter().zip(v) {
+            let d = if x.to_bits() == y.to_bits() {
+                0.0
+            } else {
+                (x - y).abs()
+            };
+            worst = worst.max(if d.is_nan() { f64::INFINITY } else { d });
+        }
+    }
+    if matched == 0 {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}
+
+/// `tcp_equals_in_process`: the quick scenario (0.04 s) over TCP and in one process.
+pub fn tcp_equals_in_process(root: &Path) -> R<Case> {
+    let sc = quick_scenario(root, 0.04)?;
+    let (f1, d1) = in_process(&sc, &sc.schedule())?;
+    let (f2, d2) = over_tcp(&sc)?;
+    let diff = rows_diff(&f1.rows, &f2.rows).max(rows_diff(&d1.rows, &d2.rows));
+    Ok(Case::absolute(
+        "tcp_equals_in_process",
+        diff,
+        0.0,
+        0.0,
+        "-",
+        "the strict loop is transport-independent: every history of both sides (quick.toml, 2000 steps) identical over TCP and in memory",
+    ))
+}
+
+/// `restart_bit_identical`: the quick scenario (0.04 s) with a checkpoint at half the run,
+/// restarted from it with fresh sides; every later history row against the uninterrupted run.
+pub fn restart_bit_identical(root: &Path) -> R<Case> {
+    let sc = quick_scenario(root, 0.04)?;
+    let n = sc.steps();
+    let half = n / 2;
+    let full = Schedule {
+        end_step: n,
+        checkpoint_at: vec![half],
+    };
+    let (f1, d1) = in_process(&sc, &full)?;
+    let (mut f2, mut d2) = sides(&sc)?;
+    f2.store = f1.store.clone();
+    d2.store = d1.store.clone();
+    let tag = crate::checkpoint_tag(half);
+    FdmSide::restore(&mut f2, &tag)?;
+    crate::DemSide::restore(&mut d2, &tag)?;
+    f2.rows.clear();
+    d2.rows.clear();
+    let (cf, cd) = cfgs(&sc, &f2, &d2);
+    let rest = Schedule {
+        end_step: n,
+        checkpoint_at: vec![],
+    };
+    let (a, b) = run_in_process(&mut f2, &mut d2, &cf, &cd, &rest, Duration::from_secs(60));
+    a?;
+    b?;
+    let diff = rows_diff(&f1.rows, &f2.rows).max(rows_diff(&d1.rows, &d2.rows));
+    Ok(Case::absolute(
+        "restart_bit_identical",
+        diff,
+        0.0,
+        0.0,
+        "-",
+        "uninterrupted run of the same scenario (quick.toml, 2000 steps, checkpoint at 1000, both sides)",
+    ))
+}
+
+/// A rigid DEM block (11 disks in a row) and an elastic FDM block without gravity.
+fn block_scenario(dt: f64, duration: f64, density: f64, local_damping: f64) -> R<CoupledScenario> {
+    let disks: Vec<String> = (0..11)
+        .map(|i| format!("[{:.3}, 0.05, 0.05]", -0.5 + 0.1 * i as f64))
+        .collect();
+    let text = format!(
+        r#"
+[coupling]
+duration = {duration:e}
+slice_thickness = 1.3
+x_range = [-0.6, 0.6]
+friction = 0.0
+history_every = 10
+[fdm.mesh]
+width = 2.0
+origin = [-1.0, -1.0]
+zones_x = 20
+zone_size_y = 0.1
+[[fdm.materials]]
+name = "soil"
+density = 1900.0
+young = 60e6
+poisson = 0.3
+[[fdm.layers]]
+name = "soil"
+thickness = 1.0
+material = "soil"
+[fdm.solver]
+dt = {dt:e}
+mode = "small"
+threads = 1
+[fdm.gravity]
+g = [0.0, 0.0]
+[fdm.damping]
+ratio = 0.2
+frequency = 30.0
+[dem.run]
+dt = {dt:e}
+duration = {duration:e}
+gravity = [0.0, -9.81]
+local_damping = {local_damping:e}
+output_dir = "unused"
+[[dem.materials]]
+name = "steel"
+density = {density:e}
+kn = 1e8
+ks = 1e8
+friction = 0.0
+[[dem.clumps]]
+name = "block"
+material = "steel"
+thickness = 1.3
+disks = [{disks}]
+"#,
+        disks = disks.join(", ")
+    );
+    let mut sc = CoupledScenario::from_toml(&text)?;
+    sc.coupling.sleeper = Some("block".into());
+    Ok(sc)
+}
+
+/// `static_block_reaction`: total vertical force the FDM receives at equilibrium / W.
+pub fn static_block_reaction() -> R<Case> {
+    let sc = block_scenario(2e-5, 0.3, 7800.0, 0.7)?;
+    let (f, d) = in_process(&sc, &sc.schedule())?;
+    let b = d.world.bodies.mass.len() - 1;
+    let w = d.world.bodies.mass[b] * 9.81;
+    let fy_col = f.rows[0].1.len() - 2;
+    let last: Vec<f64> = f.rows.iter().rev().take(20).map(|r| r.1[fy_col]).collect();
+    let fy = last.iter().sum::<f64>() / last.len() as f64;
+    let value = -fy * sc.coupling.slice_thickness / w;
+    Ok(Case::relative(
+        "static_block_reaction",
+        value,
+        1.0,
+        0.005,
+        "-",
+        "statics: a block at rest transmits its weight W = m g (mass from the DEM clump); mean of the last 20 rows of a 0.3 s run",
+    ))
+}
+
+fn standins(root: &Path) -> PathBuf {
+    root.join("tests/standins")
+}
+
+/// Kills the child if a case fails before it exits.
+struct Guard(Option<Child>);
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+impl Guard {
+    fn wait_ok(&mut self) -> R<()> {
+        let c = self.0.take().ok_or("no child")?;
+        let out = c.wait_with_output()?;
+        if !out.status.success() {
+            return Err(
+                format!("stand-in failed: {}", String::from_utf8_lossy(&out.stderr)).into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Whether python3 runs here.
+pub fn have_python() -> bool {
+    Command::new("python3")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+}
+
+const WINKLER_K: f64 = 1e5;
+const WINKLER_N: usize = 13;
+
+fn winkler(
+    root: &Path,
+    dt: f64,
+    steps: u64,
+    damping: f64,
+    out: &Path,
+) -> R<(Guard, std::net::SocketAddr)> {
+    let mut child = Command::new("python3")
+        .arg(standins(root).join("winkler_server.py"))
+        .args(["--listen", "127.0.0.1:0", "--token", TOKEN])
+        .args(["--dt", &format!("{dt:e}"), "--steps", &steps.to_string()])
+        .args(["--n", &WINKLER_N.to_string(), "--spacing", "0.1"])
+        .args(["--k", &format!("{WINKLER_K:e}"), "--mass", "0.1"])
+        .args(["--damping", &format!("{damping:e}")])
+        .args(["--thickness", "1.3", "--timeout", "60"])
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()?;
+    let stdout = child.stdout.take().ok_or("no stdout")?;
+    let guard = Guard(Some(child));
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line)?;
+    let addr = line
+        .trim()
+        .strip_prefix("LISTENING ")
+        .ok_or_else(|| format!("stand-in printed {line:?}"))?
+        .parse()?;
+    Ok((guard, addr))
+}
+
+/// Final bed coordinates written by winkler_server.py (`--out`).
+fn winkler_coords(path: &Path) -> R<Vec<[f64; 2]>> {
+    let text = std::fs::read_to_string(path)?;
+    let mut x = Vec::new();
+    for l in text.lines().skip(1) {
+        let q: Vec<f64> = l
+            .split_whitespace()
+            .skip(1)
+            .map(|w| w.parse::<u64>().map(f64::from_bits))
+            .collect::<Result<_, _>>()?;
+        x.push([q[0], q[1]]);
+    }
+    Ok(x)
+}
+
+/// The real DEM client (a rigid 11-disk clump over bed points 1..=11) against the Python
+/// Winkler server. Returns the DEM side, the final bed coordinates and the block mass.
+fn winkler_run(
+    root: &Path,
+    dt: f64,
+    steps: u64,
+    damping: f64,
+    local_damping: f64,
+    tag: &str,
+) -> R<(DemCoupled, Vec<[f64; 2]>, f64)> {
+    // density: a 1000 kg block
+    let mut sc = block_scenario(dt, steps as f64 * dt, 7800.0, local_damping)?;
+    sc.coupling.history_every = 1;
+    let mut d = DemCoupled::new(&sc, None)?;
+    let b = d.world.bodies.mass.len() - 1;
+    let m = d.world.bodies.mass[b];
+    let out =
+        std::env::temp_dir().join(format!("verify-coupling-{}-{tag}.txt", std::process::id()));
+    let (mut guard, addr) = winkler(root, dt, steps, damping, &out)?;
+    let cd = SideConfig::new("dem verify", dt, 1.3, TOKEN);
+    connect_and_run_dem(addr, &opts(), &mut d, &cd)?;
+    guard.wait_ok()?;
+    let x = winkler_coords(&out)?;
+    let _ = std::fs::remove_file(&out);
+    Ok((d, x, m))
+}
+
+/// `python_winkler_settlement`: static settlement / (m g / (t n k)).
+pub fn python_winkler_settlement(root: &Path) -> R<Case> {
+    let (_, x, m) = winkler_run(root, 2e-5, 15_000, 3e3, 0.5, "settle")?;
+    // sum over all bed points: at rest sum_i k u_i carries the whole weight, whichever
+    // points the lever rule loads (the end points get a little once the bed tilts)
+    let u = -x.iter().map(|p| p[1]).sum::<f64>() / 11.0;
+    let u0 = m * 9.81 / (1.3 * 11.0 * WINKLER_K);
+    Ok(Case::relative(
+        "python_winkler_settlement",
+        u / u0,
+        1.0,
+        0.01,
+        "-",
+        "closed form m g / (t n k) of a rigid block on n Winkler springs (Python stand-in server, our DEM client)",
+    ))
+}
+
+/// Mean period of a trace from its downward crossings of the mid level.
+fn period_of(trace: &[f64], dt: f64) -> R<f64> {
+    let hi = trace.iter().cloned().fold(f64::MIN, f64::max);
+    let lo = trace.iter().cloned().fold(f64::MAX, f64::min);
+    let mid = 0.5 * (hi + lo);
+    let mut t = Vec::new();
+    for i in 1..trace.len() {
+        if trace[i - 1] > mid && trace[i] <= mid {
+            let f = (trace[i - 1] - mid) / (trace[i - 1] - trace[i]);
+            t.push((i as f64 - 1.0 + f) * dt);
+        }
+    }
+    if t.len() < 2 {
+        return Err("fewer than two crossings".into());
+    }
+    Ok((t[t.len() - 1] - t[0]) / (t.len() - 1) as f64)
+}
+
+/// `python_winkler_period`: the block released from rest at the unloaded bed (above its
+/// equilibrium), undamped; period / (2 pi sqrt(m / (n k_eff))), k_eff = k t in series with
+/// the interface kn.
+pub fn python_winkler_period(root: &Path) -> R<Case> {
+    let dt = 2e-5;
+    let (d, _, m) = winkler_run(root, dt, 25_000, 0.0, 0.0, "period")?;
+    let col = 1; // sleeper_uy
+    let trace: Vec<f64> = d.rows.iter().map(|r| r.1[col]).collect();
+    let t = period_of(&trace, dt)?;
+    let k_eff = 1.0 / (1.0 / (WINKLER_K * 1.3) + 1.0 / 1e8);
+    let t0 = 2.0 * std::f64::consts::PI * (m / (11.0 * k_eff)).sqrt();
+    Ok(Case::relative(
+        "python_winkler_period",
+        t / t0,
+        1.0,
+        0.01,
+        "-",
+        "closed form 2 pi sqrt(m / (n k_eff)) of a block on n springs (Python stand-in server, our DEM client)",
+    ))
+}
+
+/// `python_pressure_client`: the Python uniform-pressure client against our FDM server,
+/// against the same traction applied inside a standalone FDM run.
+pub fn python_pressure_client(root: &Path) -> R<Case> {
+    let steps = 2_000u64;
+    let dt = 2e-5;
+    let p = 5e4;
+    let sc = block_scenario(dt, steps as f64 * dt, 7800.0, 0.0)?;
+    let server = TcpServer::bind("127.0.0.1:0".parse()?, opts())?;
+    let port = server.local_addr()?.port();
+    let child = Command::new("python3")
+        .arg(standins(root).join("pressure_client.py"))
+        .args(["--server", &format!("127.0.0.1:{port}"), "--token", TOKEN])
+        .args(["--dt", &format!("{dt:e}"), "--thickness", "1.3"])
+        .args(["--pressure", &format!("{p:e}")])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()?;
+    let mut guard = Guard(Some(child));
+    let mut f = FdmCoupled::new(&sc, None, &mut |_| {})?;
+    let cf = SideConfig::new("fdm verify", dt, 1.3, TOKEN);
+    serve_fdm_tcp(&server, &mut f, &cf, &sc.schedule())?;
+    guard.wait_ok()?;
+    // standalone: the same traction inside the FDM, no coupling
+    let mut alone = FdmCoupled::new(&sc, None, &mut |_| {})?;
+    let segs = alone.interface().segments;
+    let x0 = alone.interface().coords;
+    let mut force = vec![[0.0; 2]; alone.gps.len()];
+    for _ in 0..steps {
+        let (x, _) = alone.state();
+        uniform_pressure_forces(&x, &segs, p, &mut force);
+        alone.apply_forces(&force);
+        alone.advance()?;
+    }
+    let (xa, _) = alone.state();
+    let (xb, _) = f.state();
+    let scale = xa
+        .iter()
+        .zip(&x0)
+        .map(|(a, b)| (a[1] - b[1]).abs())
+        .fold(0.0, f64::max);
+    let diff = xa
+        .iter()
+        .zip(&xb)
+        .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+        .fold(0.0, f64::max);
+    Ok(Case::absolute(
+        "python_pressure_client",
+        diff / scale,
+        0.0,
+        1e-12,
+        "-",
+        "the same uniform traction applied inside a standalone FDM run (largest coordinate difference / largest settlement)",
+    ))
+}
