@@ -365,7 +365,10 @@ pub fn pack(
         density: rho_dep,
         plate_stress: 0.0,
     });
-    // 2. compaction: friction back to its value, plate with cyclic servo stress
+    // 2. compaction. The step estimate counts contact candidates, so recompute it for the
+    // deposited (dense) state: the first one saw separated stones.
+    params.dt = params.dt.min(time_step(&w, spec, &params));
+    // friction (for the cycles) and a plate with cyclic servo stress
     w.materials[mat as usize].friction = sc.pack.compaction_friction.unwrap_or(spec.friction);
     w.dirty = true;
     let (kn, ks) = spec.wall_k();
@@ -389,6 +392,7 @@ pub fn pack(
         max_speed: 0.2,
     };
     let half = (0.5 * sc.pack.cycle_time_s / params.dt).max(1.0) as u64;
+    let check = 200u64.min(half);
     let [lo, hi] = sc.pack.plate_stress_kpa;
     let plate_h = |w: &DemWorld| 0.5 * (w.walls.ends[pi][0][1] + w.walls.ends[pi][1][1]);
     let mut reached = rho_dep;

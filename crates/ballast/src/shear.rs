@@ -7,7 +7,9 @@
 //! walls up to the split height y_s and a lip at y_s reaching 120 mm beyond its left wall (so the
 //! stones of the upper half never lose their support over the opening gap); upper half = two
 //! fixed side walls from y_s up and a fixed lip on the right at y_s (covering the lower stones
-//! that come out beyond the upper right wall). Shear stress tau = -(sum of the x forces the
+//! that come out beyond the upper right wall: the first version did, and stones crossing the
+//! split there were pinched between the lip and the moving box, tau/sigma up to 6). The upper
+//! side walls start 1.5 r above the split: a gap narrower than one disk. Shear stress tau = -(sum of the x forces the
 //! lower walls receive) / (L t); normal stress sigma = (y force on the plate) / (L t); both are
 //! averaged over each recording interval. Vertical displacement = plate height - its height
 //! at the start of shearing (dilation positive).
@@ -41,10 +43,10 @@ fn d_ys() -> f64 {
     0.2
 }
 fn d_alpha() -> f64 {
-    0.5
+    0.9
 }
 fn d_vmax() -> f64 {
-    0.05
+    2.0
 }
 
 /// `[shear]`.
@@ -229,19 +231,25 @@ fn build_box(
             .map_err(dem_err)
     };
     let lip = 0.12;
-    let mut lower = vec![
-        add([0.0, 0.0], [width, 0.0], mu)?,
-        add([0.0, ys], [0.0, 0.0], mu)?,
-        add([width, 0.0], [width, ys], mu)?,
-        add([-lip, ys], [0.0, ys], mu)?,
-    ];
-    if let Some(m) = interface_friction {
-        // the rigid lower block: a flat face at the split height across the box
-        lower.push(add([-lip, ys], [width + lip, ys], m)?);
-    }
-    add([0.0, top], [0.0, ys], mu)?;
-    add([width, ys], [width, top], mu)?;
-    add([width, ys], [width + lip, ys], mu)?;
+    let lower = match interface_friction {
+        // the rigid lower block: only its flat face at the split height, across the box
+        Some(m) => vec![add([-lip, ys], [width + lip, ys], m)?],
+        None => vec![
+            add([0.0, 0.0], [width, 0.0], mu)?,
+            add([0.0, ys], [0.0, 0.0], mu)?,
+            add([width, 0.0], [width, ys], mu)?,
+            add([-lip, ys], [0.0, ys], mu)?,
+        ],
+    };
+    // upper half: side walls from the split height plus a gap smaller than a disk (no disk
+    // passes), so a stone crossing the split near a wall is not pinched by the wall's end
+    let g = if interface_friction.is_some() {
+        0.0
+    } else {
+        1.5 * spec.disk_radius
+    };
+    add([0.0, top], [0.0, ys + g], mu)?;
+    add([width, ys + g], [width, top], mu)?;
     Ok(ShearBox {
         lower,
         plate: usize::MAX,
@@ -283,7 +291,7 @@ fn run(
     plate_y: f64,
     gravity: bool,
     progress: Option<&str>,
-) -> Result<ShearCurve, BallastError> {
+) -> Result<(ShearCurve, DemWorld), BallastError> {
     let t0 = std::time::Instant::now();
     let width = bx.area / spec.thickness;
     add_plate(&mut w, &mut bx, width, plate_y, spec)?;
@@ -361,7 +369,7 @@ fn run(
     }
     c.steps = w.step;
     c.wall_seconds = t0.elapsed().as_secs_f64();
-    Ok(c)
+    Ok((c, w))
 }
 
 /// One direct shear test of the packed `bed` at normal stress `sigma` (Pa) with the contact
@@ -373,6 +381,17 @@ pub fn shear_test(
     sigma: f64,
     progress: Option<&str>,
 ) -> Result<ShearCurve, BallastError> {
+    shear_test_world(bed, spec, sh, sigma, progress).map(|r| r.0)
+}
+
+/// [`shear_test`] that also returns the final state of the world.
+pub fn shear_test_world(
+    bed: &Bed,
+    spec: &DemSpec,
+    sh: &ShearToml,
+    sigma: f64,
+    progress: Option<&str>,
+) -> Result<(ShearCurve, DemWorld), BallastError> {
     if bed.height <= sh.split_height_m {
         return Err(BallastError::invalid(
             "shear.split_height_m",
@@ -397,8 +416,8 @@ pub fn shear_test(
 }
 
 /// The check of the box itself: the lower half is a rigid block with a flat face at the split
-/// height (friction `mu`), the upper half holds one rigid block (a clump of 5 mm disks in a
-/// square lattice, 0.1 m high) under the servo plate; no gravity. Sliding then needs
+/// height (friction `mu`), the upper half holds one rigid block (a clump of 40 x 10 disks of
+/// about 5 mm in a square lattice, filling the box to 0.5 mm) under the servo plate; no gravity. Sliding then needs
 /// tau = mu sigma exactly (Coulomb). Returns the curve.
 pub fn rigid_blocks(
     spec: &DemSpec,
@@ -408,10 +427,11 @@ pub fn rigid_blocks(
 ) -> Result<ShearCurve, BallastError> {
     let width: f64 = 0.4;
     let ys = sh.split_height_m;
-    let r: f64 = 0.005;
+    // 40 disks per row filling the box to 0.5 mm on each side, 10 rows
+    let nx = 40usize;
+    let r = (width - 0.001) / (2.0 * nx as f64);
+    let x0 = 0.0005 + r;
     let mut disks = Vec::new();
-    let nx = ((width - 0.002) / (2.0 * r)).floor() as usize;
-    let x0 = 0.5 * (width - nx as f64 * 2.0 * r) + r;
     for j in 0..10 {
         for i in 0..nx {
             disks.push(([x0 + 2.0 * r * i as f64, ys + r + 2.0 * r * j as f64], r));
@@ -423,9 +443,9 @@ pub fn rigid_blocks(
     let mat = w.add_material(m).map_err(dem_err)?;
     w.add_clump(&disks, mat, spec.thickness, Motion::free())
         .map_err(dem_err)?;
-    let top = ys + 0.1;
+    let top = ys + 20.0 * r;
     let bx = build_box(&mut w, width, ys, top + 0.1, spec, Some(mu))?;
-    run(w, bx, spec, sh, sigma, top + 1e-6, false, None)
+    run(w, bx, spec, sh, sigma, top + 1e-6, false, None).map(|r| r.0)
 }
 
 /// Least-squares line tau = c + sigma tan(phi) through the peaks: (phi in degrees, c in Pa).

@@ -1,7 +1,216 @@
-//! The DEM cases of the ballast suite (packing, direct shear, calibration).
-use record::Report;
+//! The DEM cases of the ballast suite (issue 6): packing density, the direct shear box (servo,
+//! rigid-block check, peaks, Mohr-Coulomb angle) and calibration. Each compares with
+//! something not computed here: the target density of the paper, Coulomb's law for two rigid
+//! blocks, the published range of ballast friction angles, the friction that made the data.
+
+use crate::bed::Bed;
+use crate::calibrate::{calibrate, peaks, CalibrationToml};
+use crate::error::BallastError;
+use crate::pack::{pack, shipped_library, PackScenario};
+use crate::shear::{mohr_coulomb, rigid_blocks, shear_test, ShearCurve, ShearToml};
+use record::{Case, Report};
+use std::path::{Path, PathBuf};
+
+/// The scenario directory of the repository (scenarios/ballast).
+pub fn scenario_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/ballast")
+}
+
+/// The compacted small bed of `bed_bulk_density` (pack-small-bed.toml): (reached density, target).
+pub fn small_bed(library: &[Vec<crate::geom::P2>]) -> Result<(Bed, f64), BallastError> {
+    let sc = PackScenario::from_file(&scenario_dir().join("pack-small-bed.toml"))?;
+    let r = pack(&sc, library, false)?;
+    Ok((r.bed, sc.pack.target_density_kg_m3))
+}
+
+/// The packed shear-box sample (pack-shear-box.toml).
+pub fn shear_sample(library: &[Vec<crate::geom::P2>]) -> Result<Bed, BallastError> {
+    let sc = PackScenario::from_file(&scenario_dir().join("pack-shear-box.toml"))?;
+    Ok(pack(&sc, library, false)?.bed)
+}
+
+/// The shear settings of the verification runs (shear-verify.toml).
+pub fn verify_shear() -> Result<ShearToml, BallastError> {
+    Ok(
+        crate::shear::ShearScenario::from_file(&scenario_dir().join("shear-verify.toml"))?
+            .0
+            .shear,
+    )
+}
+
+/// The four tests of the suite at 20, 50, 100, 150 kPa.
+pub fn four_tests(bed: &Bed, sh: &ShearToml) -> Result<Vec<ShearCurve>, BallastError> {
+    sh.normal_stresses_kpa
+        .iter()
+        .map(|s| shear_test(bed, &bed.dem, sh, s * 1e3, None))
+        .collect()
+}
+
+/// Rigid blocks in the box, mu 0.7, 100 kPa: peak tau / mean sigma.
+pub fn rigid_ratio() -> Result<f64, BallastError> {
+    let sh = ShearToml {
+        shear_displacement_m: 0.004,
+        shear_speed_m_s: 0.02,
+        consolidation_time_s: 0.01,
+        record_every_m: 0.0002,
+        ..ShearToml::default()
+    };
+    let c = rigid_blocks(&crate::bed::DemSpec::default(), &sh, 1e5, 0.7)?;
+    Ok(c.peak().0 / c.mean_sigma())
+}
+
+/// The calibration check: peaks made by the model at friction 0.6 on the shear sample (short,
+/// fast tests), then calibration of (friction, kn) from friction 0.9. Returns the recovered
+/// friction and the calibration.
+pub fn calibration_check(bed: &Bed) -> Result<(f64, crate::calibrate::Calibration), BallastError> {
+    let sh = calibration_shear();
+    let sig = [50e3, 150e3];
+    let truth = peaks(bed, &sh, &sig, 0.6, bed.dem.kn)?;
+    let cal = CalibrationToml {
+        normal_stresses_kpa: sig.iter().map(|s| s / 1e3).collect(),
+        target_peaks_kpa: truth.iter().map(|t| t / 1e3).collect(),
+        start_friction: 0.9,
+        start_kn: bed.dem.kn,
+        step_friction: -0.15,
+        step_log10_kn: 0.3,
+        max_evaluations: 24,
+        tolerance: 1e-5,
+    };
+    let r = calibrate(bed, &cal, &sh, false)?;
+    Ok((r.best[0], r))
+}
+
+/// Short fast shear for the calibration check.
+pub fn calibration_shear() -> ShearToml {
+    ShearToml {
+        shear_displacement_m: 0.006,
+        shear_speed_m_s: 0.05,
+        consolidation_time_s: 0.02,
+        record_every_m: 0.0005,
+        ..ShearToml::default()
+    }
+}
 
 /// The whole suite: the geometry cases of [`crate::verification::suite`] plus the DEM ones.
-pub fn full_suite(_slow: bool) -> Report {
-    crate::verification::suite()
+/// `slow` false skips the four-stress shear and the calibration.
+pub fn full_suite(slow: bool) -> Report {
+    let mut rep = crate::verification::suite();
+    let nan = f64::NAN;
+    let lib = match shipped_library() {
+        Ok(l) => l,
+        Err(e) => {
+            rep.push(Case::relative(
+                "bed_bulk_density",
+                nan,
+                1800.0,
+                0.03,
+                "kg/m^3",
+                &e.to_string(),
+            ));
+            return rep;
+        }
+    };
+    match small_bed(&lib) {
+        Ok((bed, target)) => rep.push(Case::relative(
+            "bed_bulk_density",
+            bed.bulk_density,
+            target,
+            0.03,
+            "kg/m^3",
+            "paper 2.1.1: ballast layer about 1800 kg/m^3; pack-small-bed.toml (1.2 m x 0.3 m box, China grading), rho_b = sum m / (W h t) under the plate",
+        )),
+        Err(e) => rep.push(Case::relative("bed_bulk_density", nan, 1800.0, 0.03, "kg/m^3", &e.to_string())),
+    }
+    match rigid_ratio() {
+        Ok(r) => rep.push(Case::relative(
+            "rigid_blocks_shear_ratio",
+            r,
+            0.7,
+            0.02,
+            "-",
+            "Coulomb: two rigid blocks sliding in the shear box (interface mu 0.7, 100 kPa servo, no gravity): peak tau / sigma = mu",
+        )),
+        Err(e) => rep.push(Case::relative("rigid_blocks_shear_ratio", nan, 0.7, 0.02, "-", &e.to_string())),
+    }
+    if !slow {
+        return rep;
+    }
+    let bed = match shear_sample(&lib) {
+        Ok(b) => b,
+        Err(e) => {
+            rep.push(Case::absolute(
+                "servo_normal_stress_error",
+                nan,
+                0.0,
+                0.05,
+                "-",
+                &e.to_string(),
+            ));
+            return rep;
+        }
+    };
+    rep.push(Case::relative(
+        "shear_sample_bulk_density",
+        bed.bulk_density,
+        1850.0,
+        0.03,
+        "kg/m^3",
+        "paper 3.1: direct shear sample at 1850 kg/m^3 (pack-shear-box.toml, 0.4 m box)",
+    ));
+    match verify_shear().and_then(|sh| four_tests(&bed, &sh)) {
+        Ok(curves) => {
+            let err = curves
+                .iter()
+                .map(|c| c.servo_error(0.002))
+                .fold(0.0, f64::max);
+            rep.push(Case::absolute(
+                "servo_normal_stress_error",
+                err,
+                0.0,
+                0.05,
+                "-",
+                "largest |sigma - target| / target of the plate (0.5 mm averages) after the first 2 mm, 20-150 kPa (shear-verify.toml)",
+            ));
+            let p: Vec<f64> = curves.iter().map(|c| c.peak().0).collect();
+            let rising = p.windows(2).all(|w| w[1] > w[0]);
+            rep.push(Case::absolute(
+                "peak_shear_increases_with_normal",
+                if rising { 1.0 } else { 0.0 },
+                1.0,
+                0.0,
+                "-",
+                "issue 6 / paper Fig. 14: peaks rise with the normal stress (20, 50, 100, 150 kPa)",
+            ));
+            let s: Vec<f64> = curves.iter().map(|c| c.target).collect();
+            let (phi, _) = mohr_coulomb(&s, &p);
+            rep.push(Case::relative(
+                "peak_friction_angle_deg",
+                phi,
+                57.5,
+                12.5 / 57.5,
+                "deg",
+                "fresh ballast, large direct shear: phi_peak about 45-70 deg above 20 kPa (reference/ballast.md 3: Sweta & Hussaini 64.5 deg; Indraratna et al. 2012 60-70 deg (mem); Huang et al. 2009 45-55 deg (mem)); pass = inside 45-70",
+            ));
+        }
+        Err(e) => rep.push(Case::absolute(
+            "servo_normal_stress_error",
+            nan,
+            0.0,
+            0.05,
+            "-",
+            &e.to_string(),
+        )),
+    }
+    match calibration_check(&bed) {
+        Ok((mu, _)) => rep.push(Case::relative(
+            "calibration_recovers_friction",
+            mu,
+            0.6,
+            0.05,
+            "-",
+            "peaks made by the model at mu 0.6 (50, 150 kPa, 6 mm); Nelder-Mead on (mu, log10 kn) from mu 0.9",
+        )),
+        Err(e) => rep.push(Case::relative("calibration_recovers_friction", nan, 0.6, 0.05, "-", &e.to_string())),
+    }
+    rep
 }
