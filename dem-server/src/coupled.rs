@@ -79,6 +79,11 @@ pub fn connect(
 /// Exit code of a coupling error (docs/parts/coupling-wiring.md).
 pub fn exit_code(e: &anyhow::Error) -> Option<i32> {
     use CouplingError::*;
+    if e.downcast_ref::<coupling::solvers::ScenarioError>()
+        .is_some()
+    {
+        return Some(2);
+    }
     e.downcast_ref::<CouplingError>().map(|c| match c {
         Handshake { .. } | Config(_) => 2,
         NonFinite { .. } | Solver { .. } => 4,

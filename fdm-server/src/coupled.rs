@@ -21,6 +21,11 @@ pub fn token(flag: Option<String>) -> anyhow::Result<String> {
 /// Exit code of a coupling error (docs/parts/coupling-wiring.md).
 pub fn coupling_exit_code(e: &anyhow::Error) -> Option<u8> {
     use CouplingError::*;
+    if e.downcast_ref::<coupling::solvers::ScenarioError>()
+        .is_some()
+    {
+        return Some(2);
+    }
     e.downcast_ref::<CouplingError>().map(|c| match c {
         Handshake { .. } | Config(_) => 2,
         NonFinite { .. } => 4,

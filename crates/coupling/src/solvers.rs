@@ -585,7 +585,7 @@ impl DemCoupled {
         pipe.moving_loads = m.moving_loads;
         let c = &sc.coupling;
         let outputs = Outputs::new(out, "dem", &dem_channels(), c.snapshot_every > 0)?;
-        Ok(DemCoupled {
+        let mut s = DemCoupled {
             world: m.world,
             pipe,
             params: m.params,
@@ -605,7 +605,9 @@ impl DemCoupled {
             out: outputs,
             rows: Vec::new(),
             store: Arc::default(),
-        })
+        };
+        s.output()?;
+        Ok(s)
     }
 
     fn wheel_force(&self) -> f64 {

@@ -1,0 +1,435 @@
+//! The coupled servers: issue 4's verification cases (same tolerances as
+//! `fdm-server verify-coupling`), and the faults, with `fdm-server serve` spawned as a process
+//! on an ephemeral loopback port against our DEM client or the Python stand-in client.
+
+use coupling::cases;
+use coupling::solvers::{CoupledScenario, DemCoupled, FdmCoupled};
+use coupling::*;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn assert_pass(c: record::Case) {
+    println!(
+        "{}: value {:e}, reference {:e}, error {:e}, tolerance {:e}",
+        c.name, c.value, c.reference, c.rel_error, c.tolerance
+    );
+    assert!(c.pass, "{} failed: {c:?}", c.name);
+}
+
+#[test]
+fn tcp_equals_in_process() {
+    assert_pass(cases::tcp_equals_in_process(&root()).unwrap());
+}
+
+#[test]
+fn restart_bit_identical() {
+    assert_pass(cases::restart_bit_identical(&root()).unwrap());
+}
+
+#[test]
+fn static_block_reaction() {
+    assert_pass(cases::static_block_reaction().unwrap());
+}
+
+#[test]
+fn python_stand_ins() {
+    if !cases::have_python() {
+        println!("SKIPPED: python3 not found");
+        return;
+    }
+    assert_pass(cases::python_winkler_settlement(&root()).unwrap());
+    assert_pass(cases::python_winkler_period(&root()).unwrap());
+    assert_pass(cases::python_pressure_client(&root()).unwrap());
+}
+
+const TOKEN: &str = "cli-test-token";
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fdm-server-coupled-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// quick.toml with another duration (and optionally another DEM dt), written to `dir`.
+fn quick_variant(dir: &Path, duration: f64, dem_dt: Option<f64>) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("scenarios/coupled/quick.toml")).unwrap();
+    let mut text = text.replacen(
+        "duration = 0.3            # s: ballast",
+        &format!("duration = {duration:e} # s: ballast"),
+        1,
+    );
+    if let Some(dt) = dem_dt {
+        text = text.replacen(
+            "dt = 2e-5                 # s; the stable limit of the ballast",
+            &format!("dt = {dt:e} # s; the stable limit of the ballast"),
+            1,
+        );
+    }
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Kills the child if a test fails before it exits.
+struct Guard(Option<Child>);
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Spawns `fdm-server serve` and returns it with the address it listens on.
+fn serve(scenario: &Path, out: &Path, timeout: f64) -> (Guard, std::net::SocketAddr) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fdm-server"))
+        .arg("serve")
+        .arg(scenario)
+        .args(["--listen", "127.0.0.1:0", "--timeout", &timeout.to_string()])
+        .arg("--out")
+        .arg(out)
+        .env("DFCP_TOKEN", TOKEN)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("LISTENING ")
+        .unwrap_or_else(|| panic!("fdm-server printed {line:?}"))
+        .parse()
+        .unwrap();
+    (Guard(Some(child)), addr)
+}
+
+fn finish(mut g: Guard) -> (i32, String) {
+    let out = g.0.take().unwrap().wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn opts() -> TcpOptions {
+    TcpOptions {
+        timeout: Duration::from_secs(5),
+        connect_timeout: Duration::from_secs(10),
+        ..Default::default()
+    }
+}
+
+fn dem_cfg(sc: &CoupledScenario, d: &DemCoupled) -> SideConfig {
+    SideConfig::new("test dem", d.dt, sc.coupling.slice_thickness, TOKEN)
+}
+
+/// Counts the DEM's completed steps, so a test can act mid-run; optionally poisons a force.
+struct Counting<'a> {
+    inner: DemCoupled,
+    steps: &'a AtomicU64,
+    nan_at: Option<u64>,
+}
+
+impl DemSide for Counting<'_> {
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn set_up_interface(&mut self, d: &proto::InterfaceDescription) -> Result<(), SideError> {
+        self.inner.set_up_interface(d)
+    }
+    fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
+        self.inner.set_interface(c, v)
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        self.steps.fetch_add(1, Ordering::SeqCst);
+        self.inner.advance()
+    }
+    fn interface_contacts(&self) -> Vec<SegmentContact> {
+        let mut c = self.inner.interface_contacts();
+        if Some(self.inner.step()) == self.nan_at {
+            c.push(SegmentContact {
+                segment: 0,
+                point: [0.0, 0.0],
+                force: [f64::NAN, 0.0],
+            });
+        }
+        c
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        self.inner.checkpoint(tag)
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        self.inner.restore(tag)
+    }
+}
+
+/// `fdm-server serve` with our DEM client: the run completes and writes both sides' outputs.
+#[test]
+fn serve_runs_with_our_dem_client_and_writes_outputs() {
+    let dir = tmp("ok");
+    let scen = quick_variant(&dir, 0.01, None);
+    let (g, addr) = serve(&scen, &dir, 10.0);
+    let sc = CoupledScenario::read(&scen).unwrap();
+    let mut d = DemCoupled::new(&sc, Some(&dir)).unwrap();
+    let cfg = dem_cfg(&sc, &d);
+    let s = connect_and_run_dem(addr, &opts(), &mut d, &cfg).unwrap();
+    d.finish().unwrap();
+    assert_eq!(s.end_step, 500);
+    let (code, err) = finish(g);
+    assert_eq!(code, 0, "{err}");
+    for f in [
+        "fdm_history.h5",
+        "fdm_history.csv",
+        "fdm.pvd",
+        "dem_history.h5",
+        "dem.pvd",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let h = record::read_history(&dir.join("fdm_history.h5")).unwrap();
+    assert_eq!(h.time.len(), 11);
+    assert!(h.channel("surface.syy").is_some());
+}
+
+/// The FDM server killed mid-run (200 steps in): our DEM client stops within its timeout,
+/// naming the step and the cause; its history stays readable.
+#[test]
+fn server_killed_mid_run() {
+    let dir = tmp("killed-server");
+    let scen = quick_variant(&dir, 2.0, None);
+    let (mut g, addr) = serve(&scen, &dir, 10.0);
+    let sc = CoupledScenario::read(&scen).unwrap();
+    let steps = AtomicU64::new(0);
+    let mut side = Counting {
+        inner: DemCoupled::new(&sc, Some(&dir)).unwrap(),
+        steps: &steps,
+        nan_at: None,
+    };
+    let cfg = dem_cfg(&sc, &side.inner);
+    let (r, el) = std::thread::scope(|s| {
+        let h = s.spawn(|| {
+            let t0 = Instant::now();
+            let r = connect_and_run_dem(addr, &opts(), &mut side, &cfg);
+            (r, t0)
+        });
+        let t0 = Instant::now();
+        while steps.load(Ordering::SeqCst) < 200 {
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "the run did not start"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        g.0.as_mut().unwrap().kill().unwrap();
+        let (r, t0) = h.join().unwrap();
+        (r, t0.elapsed())
+    });
+    let e = r.unwrap_err();
+    let msg = e.to_string();
+    println!("{msg}");
+    assert!(e.step().is_some_and(|s| s >= 200), "{msg}");
+    assert!(msg.contains("step"), "{msg}");
+    assert!(el < Duration::from_secs(40));
+    side.inner.finish().unwrap();
+    let h = record::read_history(&dir.join("dem_history.h5")).unwrap();
+    assert!(h.time.len() >= 2);
+    // the killed server's file: valid up to its last flush (step 0 at least)
+    let h = record::read_history(&dir.join("fdm_history.h5"))
+        .expect("the killed server's history is readable");
+    assert!(!h.time.is_empty());
+}
+
+/// The DEM client (the Python stand-in process) killed mid-run: `fdm-server serve` exits
+/// within its timeout with an error naming the step and the cause, and its HDF5 history is
+/// valid up to the last output step.
+#[test]
+fn client_killed_mid_run() {
+    if !cases::have_python() {
+        println!("SKIPPED: python3 not found");
+        return;
+    }
+    let dir = tmp("killed-client");
+    let scen = quick_variant(&dir, 5.0, None);
+    let (g, addr) = serve(&scen, &dir, 3.0);
+    let mut client = Guard(Some(
+        Command::new("python3")
+            .arg(root().join("tests/standins/pressure_client.py"))
+            .args(["--server", &addr.to_string(), "--token", TOKEN])
+            .args(["--dt", "2e-5", "--thickness", "2.6", "--pressure", "1e4"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    ));
+    // mid-run: the history file has rows (written every 50 steps, flushed every 2500)
+    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_millis(1500));
+    client.0.as_mut().unwrap().kill().unwrap();
+    let (code, err) = finish(g);
+    println!("{err}");
+    assert!(t0.elapsed() < Duration::from_secs(20));
+    assert_eq!(code, 6, "{err}");
+    assert!(err.contains("step"), "{err}");
+    assert!(err.contains("closed") || err.contains("no frame"), "{err}");
+    let h = record::read_history(&dir.join("fdm_history.h5")).unwrap();
+    assert!(h.time.len() >= 2, "{} rows", h.time.len());
+}
+
+/// A DEM dt different from the FDM's is refused at the handshake, on both sides.
+#[test]
+fn dt_mismatch_refused() {
+    let dir = tmp("dt");
+    let scen = quick_variant(&dir, 0.01, Some(1e-5));
+    let (g, addr) = serve(&scen, &dir, 5.0);
+    let sc = CoupledScenario::read(&scen).unwrap();
+    let mut d = DemCoupled::new(&sc, None).unwrap();
+    let cfg = dem_cfg(&sc, &d);
+    let e = connect_and_run_dem(addr, &opts(), &mut d, &cfg).unwrap_err();
+    assert!(e.to_string().contains("time step mismatch"), "{e}");
+    let (code, err) = finish(g);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("time step mismatch"), "{err}");
+}
+
+/// A peer claiming the server's role is refused with a reason.
+#[test]
+fn wrong_role_refused() {
+    let dir = tmp("role");
+    let scen = quick_variant(&dir, 0.01, None);
+    let (g, addr) = serve(&scen, &dir, 2.0);
+    let mut t = TcpTransport::connect(addr, &opts()).unwrap();
+    t.send(&proto::Message::Hello(proto::Hello {
+        role: proto::Role::FdmServer,
+        protocol_version: proto::PROTOCOL_VERSION,
+        step: 0,
+        dt: 2e-5,
+        slice_thickness: 2.6,
+        solver_name: "impostor".into(),
+        units: proto::UNITS_SI.into(),
+        token: TOKEN.into(),
+    }))
+    .unwrap();
+    let reply = t.recv().unwrap();
+    let proto::Message::Abort { reason, .. } = reply else {
+        panic!("expected Abort, got {reply:?}")
+    };
+    assert!(reason.contains("role"), "{reason}");
+    drop(t);
+    let (code, err) = finish(g);
+    assert_ne!(code, 0, "{err}");
+}
+
+/// A NaN force from the DEM is refused, naming the step, and the FDM is told why.
+#[test]
+fn nan_force_refused() {
+    let sc = cases::quick_scenario(&root(), 0.01).unwrap();
+    let mut f = FdmCoupled::new(&sc, None, &mut |_| {}).unwrap();
+    let steps = AtomicU64::new(0);
+    let mut d = Counting {
+        inner: DemCoupled::new(&sc, None).unwrap(),
+        steps: &steps,
+        nan_at: Some(50),
+    };
+    let cf = SideConfig::new("f", f.dt, 2.6, TOKEN);
+    let cd = SideConfig::new("d", d.inner.dt, 2.6, TOKEN);
+    let (a, b) = run_in_process(
+        &mut f,
+        &mut d,
+        &cf,
+        &cd,
+        &sc.schedule(),
+        Duration::from_secs(10),
+    );
+    let (ea, eb) = (a.unwrap_err().to_string(), b.unwrap_err().to_string());
+    println!("fdm: {ea}\ndem: {eb}");
+    assert!(eb.contains("step 49") || eb.contains("step 50"), "{eb}");
+    assert!(
+        eb.to_lowercase().contains("finite") || eb.contains("NaN"),
+        "{eb}"
+    );
+    assert!(ea.contains("step"), "{ea}");
+}
+
+/// Non-finite FDM coordinates are never sent; both sides stop naming the step.
+#[test]
+fn nan_coordinates_refused() {
+    struct Poisoned(FdmCoupled);
+    impl FdmSide for Poisoned {
+        fn interface(&self) -> proto::InterfaceDescription {
+            self.0.interface()
+        }
+        fn step(&self) -> u64 {
+            self.0.step()
+        }
+        fn time(&self) -> f64 {
+            self.0.time()
+        }
+        fn state(&self) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+            let (mut x, v) = self.0.state();
+            if self.0.step() == 30 {
+                x[3][1] = f64::INFINITY;
+            }
+            (x, v)
+        }
+        fn apply_forces(&mut self, f: &[[f64; 2]]) {
+            self.0.apply_forces(f)
+        }
+        fn advance(&mut self) -> Result<(), SideError> {
+            self.0.advance()
+        }
+        fn checkpoint(&mut self, t: &str) -> Result<(), SideError> {
+            self.0.checkpoint(t)
+        }
+        fn restore(&mut self, t: &str) -> Result<(), SideError> {
+            self.0.restore(t)
+        }
+    }
+    let sc = cases::quick_scenario(&root(), 0.01).unwrap();
+    let mut f = Poisoned(FdmCoupled::new(&sc, None, &mut |_| {}).unwrap());
+    let mut d = DemCoupled::new(&sc, None).unwrap();
+    let cf = SideConfig::new("f", f.0.dt, 2.6, TOKEN);
+    let cd = SideConfig::new("d", d.dt, 2.6, TOKEN);
+    let (a, b) = run_in_process(
+        &mut f,
+        &mut d,
+        &cf,
+        &cd,
+        &sc.schedule(),
+        Duration::from_secs(10),
+    );
+    let (ea, eb) = (a.unwrap_err().to_string(), b.unwrap_err().to_string());
+    println!("fdm: {ea}\ndem: {eb}");
+    assert!(ea.contains("step 30"), "{ea}");
+    assert!(eb.contains("step 30"), "{eb}");
+}
+
+/// Bad scenario values are refused naming the key.
+#[test]
+fn bad_scenario_names_the_key() {
+    let dir = tmp("bad");
+    let text = std::fs::read_to_string(root().join("scenarios/coupled/quick.toml"))
+        .unwrap()
+        .replacen("slice_thickness = 2.6", "slice_thickness = -1.0", 1);
+    let p = dir.join("bad.toml");
+    std::fs::write(&p, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fdm-server"))
+        .arg("serve")
+        .arg(&p)
+        .env("DFCP_TOKEN", TOKEN)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("coupling.slice_thickness"), "{err}");
+}
