@@ -236,7 +236,8 @@ pub fn nelder_mead<const N: usize, E>(
     Ok(simplex[0])
 }
 
-/// Runs the calibration. Trials are evaluated in sequence (each shear test is parallel inside).
+/// Runs the calibration on a packed bed. Trials are evaluated in sequence (each shear test is
+/// parallel inside).
 pub fn calibrate(
     bed: &Bed,
     cal: &CalibrationToml,
@@ -244,6 +245,16 @@ pub fn calibrate(
     progress: bool,
 ) -> Result<Calibration, BallastError> {
     let sig: Vec<f64> = cal.normal_stresses_kpa.iter().map(|s| s * 1e3).collect();
+    calibrate_with(|mu, kn| peaks(bed, sh, &sig, mu, kn), cal, progress)
+}
+
+/// The calibration loop with any model: `model(mu, kn)` returns the peaks (Pa) at the
+/// calibration's normal stresses.
+pub fn calibrate_with(
+    mut model: impl FnMut(f64, f64) -> Result<Vec<f64>, BallastError>,
+    cal: &CalibrationToml,
+    progress: bool,
+) -> Result<Calibration, BallastError> {
     let tgt: Vec<f64> = cal.target_peaks_kpa.iter().map(|s| s * 1e3).collect();
     let mut trials: Vec<Trial> = Vec::new();
     let bar = if progress {
@@ -260,7 +271,7 @@ pub fn calibrate(
             if !(0.05..=3.0).contains(&mu) || !(1e6..=1e11).contains(&kn) {
                 return Ok(1e6);
             }
-            let p = peaks(bed, sh, &sig, mu, kn)?;
+            let p = model(mu, kn)?;
             let obj = p
                 .iter()
                 .zip(&tgt)

@@ -4,7 +4,7 @@
 //! blocks, the published range of ballast friction angles, the friction that made the data.
 
 use crate::bed::Bed;
-use crate::calibrate::{calibrate, peaks, CalibrationToml};
+use crate::calibrate::CalibrationToml;
 use crate::error::BallastError;
 use crate::pack::{pack, shipped_library, PackScenario};
 use crate::shear::{mohr_coulomb, rigid_blocks, shear_test, ShearCurve, ShearToml};
@@ -48,39 +48,57 @@ pub fn four_tests(bed: &Bed, sh: &ShearToml) -> Result<Vec<ShearCurve>, BallastE
 
 /// Rigid blocks in the box, mu 0.7, 100 kPa: peak tau / mean sigma.
 pub fn rigid_ratio() -> Result<f64, BallastError> {
-    let sh = ShearToml {
+    let c = rigid_blocks(&crate::bed::DemSpec::default(), &rigid_shear(), 1e5, 0.7)?;
+    Ok(c.peak().0 / c.mean_sigma())
+}
+
+/// Peaks (Pa) of the rigid-block sample at `sigmas` with friction `mu` and stiffness `kn`.
+pub fn rigid_peaks(sigmas: &[f64], mu: f64, kn: f64) -> Result<Vec<f64>, BallastError> {
+    let spec = crate::bed::DemSpec {
+        kn,
+        ks: kn,
+        ..crate::bed::DemSpec::default()
+    };
+    sigmas
+        .iter()
+        .map(|&s| rigid_blocks(&spec, &rigid_shear(), s, mu).map(|c| c.peak().0))
+        .collect()
+}
+
+fn rigid_shear() -> ShearToml {
+    ShearToml {
         shear_displacement_m: 0.004,
         shear_speed_m_s: 0.02,
         consolidation_time_s: 0.01,
         record_every_m: 0.0002,
         ..ShearToml::default()
-    };
-    let c = rigid_blocks(&crate::bed::DemSpec::default(), &sh, 1e5, 0.7)?;
-    Ok(c.peak().0 / c.mean_sigma())
+    }
 }
 
-/// The calibration check: peaks made by the model at friction 0.6 on the shear sample (short,
-/// fast tests), then calibration of (friction, kn) from friction 0.9. Returns the recovered
-/// friction and the calibration.
-pub fn calibration_check(bed: &Bed) -> Result<(f64, crate::calibrate::Calibration), BallastError> {
-    let sh = calibration_shear();
+/// The calibration check: peaks made by the model at friction 0.6 (kn 3e8 N/m) at 50 and
+/// 150 kPa, then calibration of (friction, kn) from friction 0.9 and kn 6e8 N/m. The sample is
+/// the rigid-block box (fast, and its peaks depend on friction alone, tau = mu sigma): on
+/// the 79-stone ballast sample the peaks change by about 1 % for 5 % of friction near 0.6,
+/// less than their scatter (docs/parts/ballast-verification.md), so friction is not
+/// identifiable there to 5 %. Returns the recovered friction and the calibration.
+pub fn calibration_check() -> Result<(f64, crate::calibrate::Calibration), BallastError> {
     let sig = [50e3, 150e3];
-    let truth = peaks(bed, &sh, &sig, 0.6, bed.dem.kn)?;
+    let truth = rigid_peaks(&sig, 0.6, 3e8)?;
     let cal = CalibrationToml {
         normal_stresses_kpa: sig.iter().map(|s| s / 1e3).collect(),
         target_peaks_kpa: truth.iter().map(|t| t / 1e3).collect(),
         start_friction: 0.9,
-        start_kn: bed.dem.kn,
+        start_kn: 6e8,
         step_friction: -0.15,
         step_log10_kn: 0.3,
-        max_evaluations: 24,
-        tolerance: 1e-5,
+        max_evaluations: 40,
+        tolerance: 1e-8,
     };
-    let r = calibrate(bed, &cal, &sh, false)?;
+    let r = crate::calibrate::calibrate_with(|mu, kn| rigid_peaks(&sig, mu, kn), &cal, false)?;
     Ok((r.best[0], r))
 }
 
-/// Short fast shear for the calibration check.
+/// Short fast shear of the ballast sample (the sensitivity scan of `examples/cal_scan.rs`).
 pub fn calibration_shear() -> ShearToml {
     ShearToml {
         shear_displacement_m: 0.006,
@@ -201,14 +219,14 @@ pub fn full_suite(slow: bool) -> Report {
             &e.to_string(),
         )),
     }
-    match calibration_check(&bed) {
+    match calibration_check() {
         Ok((mu, _)) => rep.push(Case::relative(
             "calibration_recovers_friction",
             mu,
             0.6,
             0.05,
             "-",
-            "peaks made by the model at mu 0.6 (50, 150 kPa, 6 mm); Nelder-Mead on (mu, log10 kn) from mu 0.9",
+            "peaks made by the model at mu 0.6 (rigid-block sample, 50 and 150 kPa); Nelder-Mead on (mu, log10 kn) from mu 0.9, kn 6e8 (the 79-stone sample is not identifiable to 5 %, see verification doc)",
         )),
         Err(e) => rep.push(Case::relative("calibration_recovers_friction", nan, 0.6, 0.05, "-", &e.to_string())),
     }

@@ -32,7 +32,21 @@ fn bed_bulk_density_within_3_percent_and_bed_round_trips() {
     bed.write(&p).unwrap();
     let back = Bed::read(&p).unwrap();
     std::fs::remove_file(&p).ok();
-    assert_eq!(back, bed);
+    // serde_json's default float parsing may differ from the written value by an ulp
+    assert_eq!(back.stones.len(), bed.stones.len());
+    assert_eq!(back.dem, bed.dem);
+    for (a, b) in back.stones.iter().zip(&bed.stones) {
+        assert_eq!(a.disks.len(), b.disks.len());
+        for (x, y) in a.disks.iter().zip(&b.disks) {
+            for k in 0..3 {
+                assert!(
+                    (x[k] - y[k]).abs() <= 1e-15 * y[k].abs().max(1.0),
+                    "{x:?} {y:?}"
+                );
+            }
+        }
+    }
+    assert!((back.bulk_density - bed.bulk_density).abs() < 1e-9);
 }
 
 #[test]
@@ -156,12 +170,9 @@ fn shear_box_cases() {
     assert!((phi - 57.5).abs() <= 12.5, "peak friction angle {phi}");
 }
 
-/// Slow (one to two minutes): calibration from mu 0.9 recovers the 0.6 that made the peaks.
+/// Calibration from mu 0.9 recovers the 0.6 that made the peaks (rigid-block sample).
 #[test]
-#[ignore]
 fn calibration_recovers_friction() {
-    let lib = shipped_library().unwrap();
-    let bed = verify_dem::shear_sample(&lib).unwrap();
-    let (mu, _) = verify_dem::calibration_check(&bed).unwrap();
+    let (mu, _) = verify_dem::calibration_check().unwrap();
     assert!((mu - 0.6).abs() / 0.6 <= 0.05, "recovered {mu}");
 }
