@@ -21,6 +21,10 @@ pub fn run(out: &Path) -> anyhow::Result<u8> {
             Box::new(cases::static_block_reaction),
         ),
         (
+            "coupled_energy_drift",
+            Box::new(cases::coupled_energy_drift),
+        ),
+        (
             "restart_bit_identical",
             Box::new(|| cases::restart_bit_identical(root)),
         ),

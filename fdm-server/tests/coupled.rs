@@ -33,6 +33,16 @@ fn restart_bit_identical() {
     assert_pass(cases::restart_bit_identical(&root()).unwrap());
 }
 
+/// The energy case, and its control: with absorbing boundaries and damping the same measure
+/// sees the energy leave (so the case can fail).
+#[test]
+fn coupled_energy_drift() {
+    assert_pass(cases::coupled_energy_drift().unwrap());
+    let open = cases::energy_drift(false).unwrap();
+    println!("control (absorbing boundaries, damping): {open}");
+    assert!(open > 0.05, "{open}");
+}
+
 #[test]
 fn static_block_reaction() {
     assert_pass(cases::static_block_reaction().unwrap());

@@ -460,3 +460,186 @@ pub fn python_pressure_client(root: &Path) -> R<Case> {
         "the same uniform traction applied inside a standalone FDM run (largest coordinate difference / largest settlement)",
     ))
 }
+
+/// Strain energy of an elastic FDM model (J per metre), small strain, from the triangle
+/// stresses: w = s:s / (4 G) + p^2 / (2 K) per triangle (s the deviator with szz, p the mean
+/// stress), each zone's area shared equally by its four triangles (rectangular zones; the
+/// two overlays each cover the zone once, hence the mean over the four).
+pub fn fdm_strain_energy(m: &fdm::model::Model) -> f64 {
+    let g = &m.grid;
+    let mut e = 0.0;
+    for (z, c) in g.zones.iter().enumerate() {
+        let p: Vec<[f64; 2]> = c.iter().map(|&n| g.x0[n as usize]).collect();
+        let mut a2 = 0.0;
+        for i in 0..4 {
+            let (u, v) = (p[i], p[(i + 1) % 4]);
+            a2 += u[0] * v[1] - v[0] * u[1];
+        }
+        let area = 0.5 * a2.abs();
+        let el = m.zone_elastic[z];
+        let mut w = 0.0;
+        for s in &m.stress[z] {
+            let [sxx, syy, sxy, szz] = *s;
+            let pm = (sxx + syy + szz) / 3.0;
+            let dev =
+                (sxx - pm).powi(2) + (syy - pm).powi(2) + (szz - pm).powi(2) + 2.0 * sxy * sxy;
+            w += dev / (4.0 * el.g) + pm * pm / (2.0 * el.k);
+        }
+        e += area * w / 4.0;
+    }
+    e
+}
+
+/// The FDM side recording its kinetic + strain energy (J/m) after every step.
+struct EnergyFdm {
+    inner: FdmCoupled,
+    e: Vec<f64>,
+}
+
+impl EnergyFdm {
+    fn energy(&self) -> f64 {
+        self.inner.model.kinetic_energy() + fdm_strain_energy(&self.inner.model)
+    }
+}
+
+impl FdmSide for EnergyFdm {
+    fn interface(&self) -> proto::InterfaceDescription {
+        self.inner.interface()
+    }
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    fn state(&self) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        self.inner.state()
+    }
+    fn apply_forces(&mut self, f: &[[f64; 2]]) {
+        self.inner.apply_forces(f)
+    }
+    fn advance(&mut self) -> Result<(), crate::SideError> {
+        self.inner.advance()?;
+        let e = self.energy();
+        self.e.push(e);
+        Ok(())
+    }
+    fn checkpoint(&mut self, t: &str) -> Result<(), crate::SideError> {
+        self.inner.checkpoint(t)
+    }
+    fn restore(&mut self, t: &str) -> Result<(), crate::SideError> {
+        self.inner.restore(t)
+    }
+}
+
+/// The DEM side recording the block's kinetic and potential energy and the interface
+/// spring energy (J, whole slice) after every step.
+struct EnergyDem {
+    inner: DemCoupled,
+    kn: f64,
+    g: f64,
+    e: Vec<f64>,
+}
+
+impl crate::DemSide for EnergyDem {
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn set_up_interface(
+        &mut self,
+        d: &proto::InterfaceDescription,
+    ) -> Result<(), crate::SideError> {
+        self.inner.set_up_interface(d)
+    }
+    fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
+        self.inner.set_interface(c, v)
+    }
+    fn advance(&mut self) -> Result<(), crate::SideError> {
+        self.inner.advance()?;
+        let w = &self.inner.world;
+        let b = &w.bodies;
+        let pe: f64 = (0..b.len()).map(|i| b.mass[i] * self.g * b.pos[i][1]).sum();
+        let spring: f64 = self
+            .inner
+            .interface_contacts()
+            .iter()
+            .map(|c| (c.force[0].powi(2) + c.force[1].powi(2)) / (2.0 * self.kn))
+            .sum();
+        self.e.push(w.kinetic_energy() + pe + spring);
+        Ok(())
+    }
+    fn interface_contacts(&self) -> Vec<crate::SegmentContact> {
+        self.inner.interface_contacts()
+    }
+    fn checkpoint(&mut self, t: &str) -> Result<(), crate::SideError> {
+        self.inner.checkpoint(t)
+    }
+    fn restore(&mut self, t: &str) -> Result<(), crate::SideError> {
+        self.inner.restore(t)
+    }
+}
+
+/// `coupled_energy_drift`: the 11-disk block dropped from 5 mm onto an undamped elastic FDM
+/// block (fixed base, roller sides: no energy leaves), no damping, no friction (the block
+/// falls straight: no slip). Largest change of the total energy (block kinetic + potential,
+/// FDM kinetic + strain times the slice thickness, interface springs) / the block's initial
+/// energy above the first-contact level (m g h).
+pub fn coupled_energy_drift() -> R<Case> {
+    let drift = energy_drift(true)?;
+    Ok(Case::absolute(
+        "coupled_energy_drift",
+        drift,
+        0.0,
+        0.01,
+        "-",
+        "conservation of energy: an undamped closed system (block, elastic FDM with fixed base and roller sides, interface springs)",
+    ))
+}
+
+/// The largest relative energy change of the drop test; `closed = false` keeps the FDM's
+/// default absorbing (viscous) boundaries and Rayleigh damping: energy leaves (the control).
+pub fn energy_drift(closed: bool) -> R<f64> {
+    let dt = 5e-6;
+    let steps = 20_000u64;
+    let h = 0.005;
+    let mut sc = block_scenario(dt, steps as f64 * dt, 7800.0, 0.0)?;
+    if closed {
+        sc.fdm.damping.ratio = 0.0;
+        sc.fdm.boundaries.bottom = "fixed".into();
+        sc.fdm.boundaries.left = "roller".into();
+        sc.fdm.boundaries.right = "roller".into();
+    }
+    for c in sc.dem.clumps.iter_mut() {
+        for d in c.disks.iter_mut() {
+            d[1] += h;
+        }
+    }
+    let t = sc.coupling.slice_thickness;
+    let mut f = EnergyFdm {
+        inner: FdmCoupled::new(&sc, None, &mut |_| {})?,
+        e: Vec::new(),
+    };
+    let mut d = EnergyDem {
+        inner: DemCoupled::new(&sc, None)?,
+        kn: sc.coupling.kn,
+        g: 9.81,
+        e: Vec::new(),
+    };
+    let e0_fdm = f.energy();
+    let (cf, cd) = cfgs(&sc, &f.inner, &d.inner);
+    let (a, b) = run_in_process(
+        &mut f,
+        &mut d,
+        &cf,
+        &cd,
+        &sc.schedule(),
+        Duration::from_secs(60),
+    );
+    a?;
+    b?;
+    let m: f64 = d.inner.world.bodies.mass.iter().sum();
+    let scale = m * 9.81 * h;
+    let total: Vec<f64> = f.e.iter().zip(&d.e).map(|(a, b)| a * t + b).collect();
+    let e0 = e0_fdm * t + d.e[0];
+    Ok(total.iter().map(|e| (e - e0).abs()).fold(0.0, f64::max) / scale)
+}
