@@ -168,3 +168,31 @@ pub fn plot(dir: &Path, stress_channel: &str) -> anyhow::Result<u8> {
     eprintln!("wrote {}", png.display());
     Ok(0)
 }
+
+/// `bench-coupled`: per-step solver and wire time of both sides, and the communication share
+/// (fdm.wire - dem.solver) / (fdm.solver + fdm.wire) of a coupled step.
+pub fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
+    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
+    let t0 = std::time::Instant::now();
+    let (f, d, zones, disks) = coupling::cases::bench_tcp(&sc, steps)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("scenario {}", path.display()))?;
+    let per = |x: Duration, n: u64| 1e6 * x.as_secs_f64() / n.max(1) as f64;
+    let (ft, dt) = (f.timings, d.timings);
+    let step = per(ft.solver + ft.wire, ft.steps);
+    let comm = per(ft.wire, ft.steps) - per(dt.solver, dt.steps);
+    println!(
+        "{}: {zones} zones, {disks} disks, {} steps over loopback TCP in {:.1} s (with set-up)",
+        path.display(),
+        ft.steps,
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "per step: coupled {step:.1} us = FDM solver {:.1} us + DEM solver {:.1} us + communication {comm:.1} us ({:.1} %); DEM wire {:.1} us",
+        per(ft.solver, ft.steps),
+        per(dt.solver, dt.steps),
+        100.0 * comm / step,
+        per(dt.wire, dt.steps)
+    );
+    Ok(0)
+}

@@ -93,6 +93,14 @@ enum Cmd {
         #[arg(long, default_value = "surface.syy")]
         stress: String,
     },
+    /// Communication share of a coupled step: both sides in this process over loopback TCP.
+    BenchCoupled {
+        /// Coupled scenario file.
+        scenario: PathBuf,
+        /// Coupled steps.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+    },
     /// The coupling verification suite (issue 4's table).
     VerifyCoupling {
         /// Report path.
@@ -147,6 +155,7 @@ fn main() -> ExitCode {
             threads,
         } => coupled::serve(&scenario, &listen, out, token, timeout, threads),
         Cmd::PlotCoupled { dir, stress } => coupled::plot(&dir, &stress),
+        Cmd::BenchCoupled { scenario, steps } => coupled::bench(&scenario, steps),
         Cmd::VerifyCoupling { out } => verify_coupling::run(&out),
     };
     match res {

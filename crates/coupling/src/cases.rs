@@ -643,3 +643,26 @@ pub fn energy_drift(closed: bool) -> R<f64> {
     let e0 = e0_fdm * t + d.e[0];
     Ok(total.iter().map(|e| (e - e0).abs()).fold(0.0, f64::max) / scale)
 }
+
+/// Timings of a coupled run over loopback TCP (both sides in this process, on two threads,
+/// no outputs): (FDM summary, DEM summary).
+pub fn bench_tcp(
+    sc: &CoupledScenario,
+    steps: u64,
+) -> R<(crate::RunSummary, crate::RunSummary, usize, usize)> {
+    let (mut f, mut d) = sides(sc)?;
+    let (cf, cd) = cfgs(sc, &f, &d);
+    let server = TcpServer::bind("127.0.0.1:0".parse()?, opts())?;
+    let addr = server.local_addr()?;
+    let sched = Schedule {
+        end_step: steps,
+        checkpoint_at: vec![],
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let h = s.spawn(|| serve_fdm_tcp(&server, &mut f, &cf, &sched));
+        let b = connect_and_run_dem(addr, &opts(), &mut d, &cd);
+        (h.join(), b)
+    });
+    let a = a.map_err(|_| "the FDM thread panicked")??;
+    Ok((a, b?, f.model.grid.n_zones(), d.world.disks.len()))
+}
