@@ -384,3 +384,40 @@ pub fn mean_speed(w: &DemWorld) -> f64 {
         s / n as f64
     }
 }
+
+impl Bed {
+    /// Writes the bed's disks as a ParaView VTU (points with `radius`, `stone` (index, or -1
+    /// for sleeper and fastener disks)), for pictures like the paper's Figs. 6-7.
+    pub fn write_vtu(&self, path: &std::path::Path) -> Result<(), BallastError> {
+        let mut pts = Vec::new();
+        let mut rad = Vec::new();
+        let mut id = Vec::new();
+        for (k, s) in self.stones.iter().enumerate() {
+            for d in &s.disks {
+                pts.push([d[0], d[1]]);
+                rad.push(d[2]);
+                id.push(k as f64);
+            }
+        }
+        for s in &self.sleepers {
+            for d in s.disks.iter().chain(std::iter::once(&s.fastener)) {
+                pts.push([d[0], d[1]]);
+                rad.push(d[2]);
+                id.push(-1.0);
+            }
+        }
+        let n = pts.len() as u32;
+        let piece = record::vtk::Piece {
+            points: pts,
+            kind: record::vtk::CellKind::Vertex,
+            cells: (0..n).collect(),
+            point_data: vec![
+                record::vtk::Field::scalar("radius", rad),
+                record::vtk::Field::scalar("stone", id),
+            ],
+            cell_data: Vec::new(),
+        };
+        record::vtk::write_vtu(path, &piece)?;
+        Ok(())
+    }
+}

@@ -196,8 +196,8 @@ pub fn nelder_mead<const N: usize, E>(
         }
         let mut c = [0.0; N];
         for p in &simplex[..N] {
-            for k in 0..N {
-                c[k] += p.0[k] / N as f64;
+            for (ck, pk) in c.iter_mut().zip(&p.0) {
+                *ck += pk / N as f64;
             }
         }
         let worst = simplex[N];

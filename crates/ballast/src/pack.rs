@@ -16,7 +16,7 @@ use crate::error::BallastError;
 use crate::fill::FillSpec;
 use crate::geom::P2;
 use crate::grading::{select_by, GradingScenario};
-use dem::{DemPipeline, DemWorld, Material, StepParams, WallMotion};
+use dem::{DemPipeline, DemWorld, StepParams, WallMotion};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -512,7 +512,6 @@ pub fn pack(
                 }
             })
             .collect();
-        let _ = Material::ballast;
     }
     if let Some(b) = bar {
         b.finish_and_clear();

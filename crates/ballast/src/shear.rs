@@ -282,6 +282,7 @@ fn add_plate(
 
 /// Consolidates and shears one sample at `sigma` (Pa). `gravity` false turns gravity off
 /// (the rigid-block check).
+#[allow(clippy::too_many_arguments)]
 fn run(
     mut w: DemWorld,
     mut bx: ShearBox,

@@ -63,6 +63,7 @@ fn main() -> Result<()> {
             let r = pack(&sc, &lib, true)?;
             std::fs::create_dir_all(&out).with_context(|| out.display().to_string())?;
             r.bed.write(&out.join("bed.json"))?;
+            r.bed.write_vtu(&out.join("bed.vtu"))?;
             let mut f = std::fs::File::create(out.join("pack.csv"))?;
             writeln!(
                 f,
