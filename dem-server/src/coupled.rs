@@ -86,6 +86,7 @@ pub fn exit_code(e: &anyhow::Error) -> Option<i32> {
     }
     e.downcast_ref::<CouplingError>().map(|c| match c {
         Handshake { .. } | Config(_) => 2,
+        PeerAborted { reason, .. } if reason.contains("handshake refused") => 2,
         NonFinite { .. } | Solver { .. } => 4,
         Mapping { .. } => 5,
         _ => 6,

@@ -28,6 +28,7 @@ pub fn coupling_exit_code(e: &anyhow::Error) -> Option<u8> {
     }
     e.downcast_ref::<CouplingError>().map(|c| match c {
         Handshake { .. } | Config(_) => 2,
+        PeerAborted { reason, .. } if reason.contains("handshake refused") => 2,
         NonFinite { .. } => 4,
         Solver { .. } => 4,
         Mapping { .. } => 5,
