@@ -142,12 +142,12 @@ fn check(c: &VCase, sc: &Scenario, dir: &Path) {
 }
 
 #[test]
-fn blind_null_case_and_sensor_resonance_case() {
+fn blind_null_case_and_pad_stiffness_case() {
     let sc = scenario();
     let dir = tmp("blind");
     let cases: Vec<VCase> = all_cases()
         .into_iter()
-        .filter(|c| c.name == "none_a" || c.name == "sensor_resonance_a")
+        .filter(|c| c.name == "none_a" || c.name == "pad_stiffness_a")
         .collect();
     use rayon::prelude::*;
     cases.par_iter().for_each(|c| check(c, &sc, &dir));
