@@ -38,39 +38,38 @@ fi
 "$bin/dem-server" connect "$scenario" --server "$addr" "${outargs[@]}" \
   2> >(tee "$logdir/dem.err" >&2) &
 dem_pid=$!
-# wait for the first to end; stop the other if it failed
-status=0
-while :; do
-  if ! kill -0 "$fdm_pid" 2>/dev/null; then
-    wait "$fdm_pid"; frc=$?
-    if [ $frc -ne 0 ]; then
-      kill "$dem_pid" 2>/dev/null; wait "$dem_pid" 2>/dev/null
-      echo "run-coupled: fdm-server failed (exit $frc): $(grep -m1 error "$logdir/fdm.err" || tail -n1 "$logdir/fdm.err")" >&2
-      exit $frc
-    fi
-    wait "$dem_pid"; drc=$?
-    if [ $drc -ne 0 ]; then
-      echo "run-coupled: dem-server failed (exit $drc): $(grep -m1 error "$logdir/dem.err" || tail -n1 "$logdir/dem.err")" >&2
-      exit $drc
-    fi
-    break
-  fi
-  if ! kill -0 "$dem_pid" 2>/dev/null; then
-    wait "$dem_pid"; drc=$?
-    if [ $drc -ne 0 ]; then
-      kill "$fdm_pid" 2>/dev/null; wait "$fdm_pid" 2>/dev/null
-      echo "run-coupled: dem-server failed (exit $drc): $(grep -m1 error "$logdir/dem.err" || tail -n1 "$logdir/dem.err")" >&2
-      exit $drc
-    fi
-    wait "$fdm_pid"; frc=$?
-    if [ $frc -ne 0 ]; then
-      echo "run-coupled: fdm-server failed (exit $frc): $(grep -m1 error "$logdir/fdm.err" || tail -n1 "$logdir/fdm.err")" >&2
-      exit $frc
-    fi
-    break
-  fi
-  sleep 0.2
+# wait for the first to end; if it failed, stop the other; report every side that failed
+msg() { # side rc errfile
+  if [ "$2" -gt 128 ]; then echo "run-coupled: $1 was killed by signal $(( $2 - 128 ))" >&2
+  else echo "run-coupled: $1 failed (exit $2): $(grep -m1 error "$3" || tail -n1 "$3")" >&2; fi
+}
+frc=""; drc=""
+while [ -z "$frc" ] && [ -z "$drc" ]; do
+  kill -0 "$fdm_pid" 2>/dev/null || { wait "$fdm_pid"; frc=$?; }
+  kill -0 "$dem_pid" 2>/dev/null || { wait "$dem_pid"; drc=$?; }
+  [ -z "$frc" ] && [ -z "$drc" ] && sleep 0.2
 done
+# the other side notices a dead peer at once (closed socket) and closes its outputs; give it
+# up to 10 s before stopping it
+stop_later() { # pid
+  for _ in $(seq 1 50); do kill -0 "$1" 2>/dev/null || return 0; sleep 0.2; done
+  kill "$1" 2>/dev/null
+}
+if [ -z "$frc" ]; then
+  [ "$drc" -ne 0 ] && stop_later "$fdm_pid"
+  wait "$fdm_pid"; frc=$?
+fi
+if [ -z "$drc" ]; then
+  [ "$frc" -ne 0 ] && stop_later "$dem_pid"
+  wait "$dem_pid"; drc=$?
+fi
+if [ "$frc" -ne 0 ] || [ "$drc" -ne 0 ]; then
+  [ "$drc" -ne 0 ] && msg dem-server "$drc" "$logdir/dem.err"
+  [ "$frc" -ne 0 ] && msg fdm-server "$frc" "$logdir/fdm.err"
+  # the DEM side is reported first: when it dies the FDM side can only fail after it
+  [ "$drc" -ne 0 ] && exit "$drc"
+  exit "$frc"
+fi
 plotdir=${out:-$(sed -n 's/^output_dir *= *"\(.*\)".*/\1/p' "$scenario" | head -n1)}
 "$bin/fdm-server" plot-coupled "$plotdir" || exit 3
 echo "run-coupled: done; outputs in $plotdir"
