@@ -136,7 +136,7 @@ fn main() {
     let code = match real_main(cli) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", coupled::error_text(&e));
             // exit codes: 2 input error, 3 I/O, 4 non-finite state, 6 wire, 1 other
             if let Some(c) = coupled::exit_code(&e) {
                 std::process::exit(c);

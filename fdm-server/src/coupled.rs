@@ -92,8 +92,12 @@ pub fn serve(
             side.dt,
             sched.end_step
         );
+        let bar = record::progress::bar(sched.end_step, &sc.name);
+        let b2 = bar.clone();
+        side.on_step = Some(Box::new(move |k| b2.set_position(k)));
         let t0 = std::time::Instant::now();
         let res = coupling::serve_fdm_tcp(&server, &mut side, &cfg, &sched);
+        bar.finish_and_clear();
         // outputs are valid up to the last completed output step, whatever happened
         let fin = side.finish();
         let summary = res?;
@@ -196,4 +200,19 @@ pub fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
         per(dt.wire, dt.steps)
     );
     Ok(0)
+}
+
+/// The error and its causes, each once (a coupling error already quotes its source).
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if !out.contains(&s) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&s);
+        }
+    }
+    out
 }

@@ -161,7 +161,7 @@ fn main() -> ExitCode {
     match res {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("fdm-server: error: {e:#}");
+            eprintln!("fdm-server: error: {}", coupled::error_text(&e));
             ExitCode::from(coupled::coupling_exit_code(&e).unwrap_or_else(|| exit_code(&e)))
         }
     }

@@ -333,6 +333,8 @@ pub struct FdmCoupled {
     /// Checkpoints.
     pub store: Store<(fdm::model::Model, Vec<[f64; 2]>)>,
     scratch: Vec<f64>,
+    /// Called with the coupled step after every step (a progress bar).
+    pub on_step: Option<Box<dyn FnMut(u64) + Send>>,
 }
 
 /// History channels of the FDM side: the probes, then the interface resultant.
@@ -404,6 +406,7 @@ impl FdmCoupled {
             rows: Vec::new(),
             store: Arc::default(),
             scratch: Vec::new(),
+            on_step: None,
         };
         s.output()?;
         Ok(s)
@@ -487,6 +490,9 @@ impl FdmSide for FdmCoupled {
         }
         self.model.step(self.dt);
         self.output()?;
+        if let Some(f) = self.on_step.as_mut() {
+            f(self.model.steps - self.base);
+        }
         Ok(())
     }
     fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
