@@ -282,7 +282,7 @@ fn client_killed_mid_run() {
             .spawn()
             .unwrap(),
     ));
-    // mid-run: the history file has rows (written every 50 steps, flushed every 2500)
+    // mid-run: the history file has rows (written and flushed every 50 steps)
     let t0 = Instant::now();
     std::thread::sleep(Duration::from_millis(1500));
     client.0.as_mut().unwrap().kill().unwrap();

@@ -435,9 +435,9 @@ impl FdmCoupled {
             let t = self.coupled_time();
             if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
                 h.append(t, &row)?;
-                if k.is_multiple_of(self.history_every * 50) {
-                    h.flush()?;
-                }
+                // flushed at every row: a killed process leaves a file valid up to its
+                // last completed output step (issue 4)
+                h.flush()?;
             }
             self.rows.push((k, row));
         }
@@ -648,9 +648,9 @@ impl DemCoupled {
             let row = self.row();
             if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
                 h.append(k as f64 * self.dt, &row)?;
-                if k.is_multiple_of(self.history_every * 50) {
-                    h.flush()?;
-                }
+                // flushed at every row: a killed process leaves a file valid up to its
+                // last completed output step (issue 4)
+                h.flush()?;
             }
             self.rows.push((k, row));
         }
