@@ -32,21 +32,8 @@ fn bed_bulk_density_within_3_percent_and_bed_round_trips() {
     bed.write(&p).unwrap();
     let back = Bed::read(&p).unwrap();
     std::fs::remove_file(&p).ok();
-    // serde_json's default float parsing may differ from the written value by an ulp
-    assert_eq!(back.stones.len(), bed.stones.len());
-    assert_eq!(back.dem, bed.dem);
-    for (a, b) in back.stones.iter().zip(&bed.stones) {
-        assert_eq!(a.disks.len(), b.disks.len());
-        for (x, y) in a.disks.iter().zip(&b.disks) {
-            for k in 0..3 {
-                assert!(
-                    (x[k] - y[k]).abs() <= 1e-15 * y[k].abs().max(1.0),
-                    "{x:?} {y:?}"
-                );
-            }
-        }
-    }
-    assert!((back.bulk_density - bed.bulk_density).abs() < 1e-9);
+    // exact: serde_json with `float_roundtrip` (a reloaded bed must give the same run)
+    assert_eq!(back, bed);
 }
 
 #[test]
