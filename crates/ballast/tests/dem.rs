@@ -163,3 +163,39 @@ fn calibration_recovers_friction() {
     let (mu, _) = verify_dem::calibration_check().unwrap();
     assert!((mu - 0.6).abs() / 0.6 <= 0.05, "recovered {mu}");
 }
+
+/// Stones as bonded clusters: bonds between touching disks, and a dropped pair of stones
+/// stays finite and keeps its bonds at rest on the floor.
+#[test]
+fn cluster_stones_are_bonded_and_stable() {
+    use ballast::bed::{add_stones, BodyKind, DemSpec};
+    use ballast::fill::FillSpec;
+    use ballast::library::Stone;
+    let lib = shipped_library().unwrap();
+    let spec = DemSpec {
+        body: BodyKind::Cluster,
+        ..DemSpec::default()
+    };
+    let fill = FillSpec::cluster(spec.disk_radius);
+    let stones: Vec<Stone> = lib[..2].iter().map(|o| Stone::from_outline(o, &fill)).collect();
+    let laid = ballast::pack::lay_out(&stones, 0.4, 0.002).unwrap();
+    let mut w = dem::DemWorld::new();
+    let mat = w.add_material(spec.material(2600.0)).unwrap();
+    let sb = add_stones(&mut w, &laid, &spec, mat).unwrap();
+    let pairs: usize = stones.iter().map(|s| s.touching_pairs(1e-3 * spec.disk_radius).len()).sum();
+    assert_eq!(w.bonds.len(), pairs);
+    assert_eq!(sb.bodies.iter().map(|b| b.len()).sum::<usize>(), w.bodies.len());
+    ballast::pack::box_walls(&mut w, 0.4, 0.5, &spec).unwrap();
+    let mut p = dem::StepParams {
+        local_damping: 0.3,
+        skin: 0.002,
+        ..dem::StepParams::default()
+    };
+    p.dt = ballast::bed::time_step(&w, &spec, &p);
+    let mut pipe = dem::DemPipeline::new();
+    for _ in 0..4000 {
+        pipe.step(&p, &mut w).unwrap();
+    }
+    dem::check_finite(&w).unwrap();
+    assert_eq!(w.bonds.intact(), pairs, "bonds broke in a gentle drop");
+}
