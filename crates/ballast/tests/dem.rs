@@ -177,14 +177,23 @@ fn cluster_stones_are_bonded_and_stable() {
         ..DemSpec::default()
     };
     let fill = FillSpec::cluster(spec.disk_radius);
-    let stones: Vec<Stone> = lib[..2].iter().map(|o| Stone::from_outline(o, &fill)).collect();
+    let stones: Vec<Stone> = lib[..2]
+        .iter()
+        .map(|o| Stone::from_outline(o, &fill))
+        .collect();
     let laid = ballast::pack::lay_out(&stones, 0.4, 0.002).unwrap();
     let mut w = dem::DemWorld::new();
     let mat = w.add_material(spec.material(2600.0)).unwrap();
     let sb = add_stones(&mut w, &laid, &spec, mat).unwrap();
-    let pairs: usize = stones.iter().map(|s| s.touching_pairs(1e-3 * spec.disk_radius).len()).sum();
+    let pairs: usize = stones
+        .iter()
+        .map(|s| s.touching_pairs(1e-3 * spec.disk_radius).len())
+        .sum();
     assert_eq!(w.bonds.len(), pairs);
-    assert_eq!(sb.bodies.iter().map(|b| b.len()).sum::<usize>(), w.bodies.len());
+    assert_eq!(
+        sb.bodies.iter().map(|b| b.len()).sum::<usize>(),
+        w.bodies.len()
+    );
     ballast::pack::box_walls(&mut w, 0.4, 0.5, &spec).unwrap();
     let mut p = dem::StepParams {
         local_damping: 0.3,
