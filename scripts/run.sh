@@ -1,26 +1,23 @@
 #!/usr/bin/env bash
-# The main job. Until the coupled track lands (issues 4 and 7), it runs the standalone
-# solvers on their example scenarios and writes everything under out/:
-#   out/fdm-lamb/    FDM: a surface impulse on the layered subgrade (histories, ParaView series)
-#   out/dem-settle/  DEM: disks and a sleeper clump settling in a box (histories, force chains)
-#   out/vtdm/        vehicle-track model: HXD1 wheel-rail forces P1..P4 (HDF5, CSV, PNG)
-# Usage: scripts/run.sh [OUT_DIR]
+# The main job: a short coupled track run (DEM sleeper and ballast over an FDM subgrade, in
+# lockstep over TCP, loaded by a moving wheel-load pulse), plus the wheel-rail forces of the
+# vehicle-track model for the paper's HXD1 locomotive. Installs what it needs, builds, runs,
+# and writes everything under OUT (default out/):
+#   OUT/coupled/   histories (HDF5 + CSV) of both sides, ParaView series (.pvd), coupled.png
+#   OUT/vtdm/      wheel-rail forces P1..P4 (loads.h5, CSV) and the Fig. 9-style PNG
+# Usage: scripts/run.sh [COUPLED_SCENARIO.toml] [OUT]
+#   default scenario: scenarios/coupled/quick.toml (about a minute on two cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/deps.sh
-out=${1:-out}
+scenario=${1:-scenarios/coupled/quick.toml}
+out=${2:-out}
+[ -f "$scenario" ] || { echo "run.sh: no scenario file $scenario" >&2; exit 2; }
 mkdir -p "$out"
 echo "== building (release)"
-cargo build --release -q --workspace --bins
-bin=target/release
-step() { echo "== $*"; "$@"; }
-if [ -f scenarios/fdm/lamb.toml ]; then
-  step "$bin/fdm-server" run scenarios/fdm/lamb.toml --out "$out/fdm-lamb"
-fi
-if [ -f scenarios/dem/settle.toml ]; then
-  step "$bin/dem-server" run scenarios/dem/settle.toml --out "$out/dem-settle"
-fi
-if [ -f scenarios/vtdm/paper-hxd1.toml ]; then
-  step "$bin/vtdm" run scenarios/vtdm/paper-hxd1.toml --out "$out/vtdm/loads.h5"
-fi
-echo "== done: outputs in $out/ (open the .pvd files in ParaView)"
+cargo build --release -q -p fdm-server -p dem-server -p vtdm
+echo "== vehicle-track model: scenarios/vtdm/paper-hxd1.toml"
+target/release/vtdm run scenarios/vtdm/paper-hxd1.toml --out "$out/vtdm/loads.h5"
+echo "== coupled run: $scenario"
+BIN=target/release scripts/run-coupled.sh "$scenario" "$out/coupled"
+echo "== done: outputs in $out/ (open the .pvd files in ParaView; PNG plots beside them)"

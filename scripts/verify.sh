@@ -14,7 +14,7 @@ run_suite() {
     fdm)  cargo run --release -q -p fdm-server -- verify --out target/verify/fdm.json "${@:2}" ;;
     dem)  cargo run --release -q -p dem-server -- verify --out target/verify/dem.json "${@:2}" ;;
     vtdm) cargo run --release -q -p vtdm -- verify --out target/verify/vtdm.json "${@:2}" ;;
-    ballast) cargo run --release -q -p ballast --example verify -- --out target/verify/ballast.json "${@:2}" ;;
+    ballast) cargo run --release -q -p ballast --bin ballast -- verify --out target/verify/ballast.json "${@:2}" ;;
     diagnose) cargo run --release -q -p diagnose --bin diagnose -- verify --out target/verify/diagnose.json "${@:2}" ;;
     *) echo "unknown suite '$1' (known: fdm, dem, vtdm, ballast, diagnose, all)" >&2; exit 2 ;;
   esac
