@@ -12,6 +12,7 @@ pub fn connect(
     out: Option<PathBuf>,
     token_flag: Option<String>,
     timeout: Option<f64>,
+    restart: Option<u64>,
 ) -> Result<i32> {
     let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
     let token = match token_flag.or_else(|| std::env::var("DFCP_TOKEN").ok()) {
@@ -33,8 +34,20 @@ pub fn connect(
     let addr = server
         .parse()
         .with_context(|| format!("--server {server:?} is not host:port"))?;
-    let mut side =
-        DemCoupled::new(&sc, Some(&out)).with_context(|| format!("scenario {}", path.display()))?;
+    // a restart writes its histories beside the first run's, reads OUT/checkpoints
+    let hist_dir = match restart {
+        Some(n) => out.join(format!("restart-{n:010}")),
+        None => out.clone(),
+    };
+    let mut side = DemCoupled::new(&sc, Some(&hist_dir))
+        .with_context(|| format!("scenario {}", path.display()))?;
+    side.checkpoint_dir = Some(out.join("checkpoints"));
+    if let Some(n) = restart {
+        coupling::DemSide::restore(&mut side, &coupling::checkpoint_tag(n))
+            .map_err(|e| anyhow::anyhow!("--restart {n}: {e}"))?;
+        eprintln!("dem: restored checkpoint {n}");
+    }
+    side.begin()?;
     let cfg = SideConfig::new(
         concat!("dem-server ", env!("CARGO_PKG_VERSION")),
         side.dt,

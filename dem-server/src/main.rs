@@ -60,6 +60,9 @@ enum Cmd {
         /// Number of threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Restart from the coordinated checkpoint of this step (OUT/checkpoints).
+        #[arg(long)]
+        restart: Option<u64>,
     },
     /// Times the peer benchmark (shared/bench/README.md) on a bed.
     Bench {
@@ -170,13 +173,14 @@ fn real_main(cli: Cli) -> Result<i32> {
             token,
             timeout,
             threads,
+            restart,
         } => {
             if let Some(t) = threads {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(t)
                     .build_global()?;
             }
-            coupled::connect(&scenario, &server, out, token, timeout)
+            coupled::connect(&scenario, &server, out, token, timeout, restart)
         }
         Cmd::Verify { out, no_bed, bed } => {
             let mut rep = record::Report::new("dem");

@@ -44,6 +44,7 @@ pub fn serve(
     token_flag: Option<String>,
     timeout: Option<f64>,
     threads: Option<usize>,
+    restart: Option<u64>,
 ) -> anyhow::Result<u8> {
     let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
     let token = token(token_flag)?;
@@ -64,8 +65,20 @@ pub fn serve(
         .num_threads(threads.unwrap_or(sc.fdm.solver.threads))
         .build()?;
     pool.install(|| {
-        let mut side = FdmCoupled::new(&sc, Some(&out), &mut |m| eprintln!("fdm: {m}"))
+        // a restart writes its histories beside the first run's, reads OUT/checkpoints
+        let hist_dir = match restart {
+            Some(n) => out.join(format!("restart-{n:010}")),
+            None => out.clone(),
+        };
+        let mut side = FdmCoupled::new(&sc, Some(&hist_dir), &mut |m| eprintln!("fdm: {m}"))
             .with_context(|| format!("scenario {}", path.display()))?;
+        side.checkpoint_dir = Some(out.join("checkpoints"));
+        if let Some(n) = restart {
+            coupling::FdmSide::restore(&mut side, &coupling::checkpoint_tag(n))
+                .map_err(|e| anyhow::anyhow!("--restart {n}: {e}"))?;
+            eprintln!("fdm: restored checkpoint {n}");
+        }
+        side.begin()?;
         let server = TcpServer::bind(addr, opts).map_err(|source| CouplingError::Transport {
             step: 0,
             what: "listening",
@@ -84,7 +97,11 @@ pub fn serve(
             sc.coupling.slice_thickness,
             &token,
         );
-        let sched = sc.schedule();
+        let sched = coupling::Schedule::every(
+            restart.unwrap_or(0),
+            sc.steps(),
+            sc.coupling.checkpoint_every,
+        );
         eprintln!(
             "fdm: {} zones, {} interface points, dt {:e} s, {} steps; waiting for the DEM client on {local}",
             side.model.grid.n_zones(),

@@ -84,6 +84,9 @@ enum Cmd {
         /// Threads (default: fdm.solver.threads).
         #[arg(long)]
         threads: Option<usize>,
+        /// Restart from the coordinated checkpoint of this step (OUT/checkpoints).
+        #[arg(long)]
+        restart: Option<u64>,
     },
     /// PNG of a finished coupled run (sleeper displacement, subgrade surface stress).
     PlotCoupled {
@@ -153,7 +156,8 @@ fn main() -> ExitCode {
             token,
             timeout,
             threads,
-        } => coupled::serve(&scenario, &listen, out, token, timeout, threads),
+            restart,
+        } => coupled::serve(&scenario, &listen, out, token, timeout, threads, restart),
         Cmd::PlotCoupled { dir, stress } => coupled::plot(&dir, &stress),
         Cmd::BenchCoupled { scenario, steps } => coupled::bench(&scenario, steps),
         Cmd::VerifyCoupling { out } => verify_coupling::run(&out),

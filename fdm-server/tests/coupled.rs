@@ -192,6 +192,7 @@ fn serve_runs_with_our_dem_client_and_writes_outputs() {
     let (g, addr) = serve(&scen, &dir, 10.0);
     let sc = CoupledScenario::read(&scen).unwrap();
     let mut d = DemCoupled::new(&sc, Some(&dir)).unwrap();
+    d.begin().unwrap();
     let cfg = dem_cfg(&sc, &d);
     let s = connect_and_run_dem(addr, &opts(), &mut d, &cfg).unwrap();
     d.finish().unwrap();
@@ -442,4 +443,76 @@ fn bad_scenario_names_the_key() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("coupling.slice_thickness"), "{err}");
+}
+
+/// Checkpoints on disk: `fdm-server serve` with checkpoint_every = 1000 (and our DEM client
+/// with a checkpoint folder), then both restarted from step 1000 as new sides (a new server
+/// process, a new DEM built from the scenario and restored from its file): every history row
+/// of both sides from step 1000 on equals the uninterrupted run's, bit for bit.
+#[test]
+fn restart_from_checkpoint_files_is_bit_identical() {
+    let dir = tmp("restart-files");
+    let scen = quick_variant(&dir, 0.04, None);
+    let text = std::fs::read_to_string(&scen).unwrap().replacen(
+        "history_every = 50",
+        "checkpoint_every = 1000\nhistory_every = 50",
+        1,
+    );
+    std::fs::write(&scen, text).unwrap();
+    let sc = CoupledScenario::read(&scen).unwrap();
+    let run = |restart: Option<u64>| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_fdm-server"));
+        cmd.arg("serve")
+            .arg(&scen)
+            .args(["--listen", "127.0.0.1:0", "--timeout", "20", "--out"])
+            .arg(&dir)
+            .env("DFCP_TOKEN", TOKEN)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        if let Some(n) = restart {
+            cmd.args(["--restart", &n.to_string()]);
+        }
+        let mut child = cmd.spawn().unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let mut line = String::new();
+        BufReader::new(stdout).read_line(&mut line).unwrap();
+        let addr = line
+            .trim()
+            .strip_prefix("LISTENING ")
+            .unwrap()
+            .parse()
+            .unwrap();
+        let g = Guard(Some(child));
+        let mut d = DemCoupled::new(&sc, None).unwrap();
+        d.checkpoint_dir = Some(dir.join("checkpoints"));
+        if let Some(n) = restart {
+            DemSide::restore(&mut d, &checkpoint_tag(n)).unwrap();
+        }
+        d.begin().unwrap();
+        let cfg = dem_cfg(&sc, &d);
+        connect_and_run_dem(addr, &opts(), &mut d, &cfg).unwrap();
+        let (code, err) = finish(g);
+        assert_eq!(code, 0, "{err}");
+        d.rows
+    };
+    let full = run(None);
+    assert!(dir.join("checkpoints/step-0000001000.fdm").exists());
+    assert!(dir.join("checkpoints/step-0000001000.dem").exists());
+    let rest = run(Some(1000));
+    assert_eq!(rest.first().map(|r| r.0), Some(1000));
+    assert_eq!(cases::rows_diff(&full, &rest), 0.0);
+    let a = record::read_history(&dir.join("fdm_history.h5")).unwrap();
+    let b = record::read_history(&dir.join("restart-0000001000/fdm_history.h5")).unwrap();
+    assert_eq!(b.time.len(), 21); // steps 1000, 1050, ..., 2000
+    let off = a.time.len() - b.time.len();
+    for (ca, cb) in a.channels.iter().zip(&b.channels) {
+        for (k, v) in cb.values.iter().enumerate() {
+            assert_eq!(
+                v.to_bits(),
+                ca.values[off + k].to_bits(),
+                "{} row {k}",
+                ca.name
+            );
+        }
+    }
 }

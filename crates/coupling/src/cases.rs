@@ -33,10 +33,11 @@ fn cfgs(sc: &CoupledScenario, f: &FdmCoupled, d: &DemCoupled) -> (SideConfig, Si
 }
 
 fn sides(sc: &CoupledScenario) -> R<(FdmCoupled, DemCoupled)> {
-    Ok((
-        FdmCoupled::new(sc, None, &mut |_| {})?,
-        DemCoupled::new(sc, None)?,
-    ))
+    let mut f = FdmCoupled::new(sc, None, &mut |_| {})?;
+    let mut d = DemCoupled::new(sc, None)?;
+    f.begin()?;
+    d.begin()?;
+    Ok((f, d))
 }
 
 /// Both sides in one process over the in-memory channel.

@@ -10,9 +10,10 @@
 //! steps, and returns the wall contacts; [`crate::mapping`] turns them into nodal forces per
 //! metre (lever rule, / slice thickness) which the FDM applies on its external-force path.
 //!
-//! Checkpoints are kept in memory ([`Store`]): a restart from one, in the same process, with
-//! fresh sides built from the scenario, continues bit-identically (the `restart_bit_identical`
-//! case). They are not written to disk.
+//! Checkpoints are kept in memory ([`Store`]) and, when the side has a checkpoint folder,
+//! written there as `<tag>.fdm` / `<tag>.dem` (bincode of the whole model: every field, so a
+//! restart continues bit-identically; `fdm-server serve --restart N`, `dem-server connect
+//! --restart N`).
 
 use crate::mapping::SegmentContact;
 use crate::{DemSide, FdmSide, SideError};
@@ -259,6 +260,24 @@ impl CoupledScenario {
     }
 }
 
+fn save<T: serde::Serialize>(dir: &Path, tag: &str, ext: &str, v: &T) -> Result<(), SideError> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+    let path = dir.join(format!("{tag}.{ext}"));
+    let bytes = bincode::serde::encode_to_vec(v, bincode::config::standard())
+        .map_err(|e| format!("encoding checkpoint {}: {e}", path.display()))?;
+    std::fs::write(&path, bytes).map_err(|e| format!("writing {}: {e}", path.display()))?;
+    Ok(())
+}
+
+fn load<T: serde::de::DeserializeOwned>(dir: &Path, tag: &str, ext: &str) -> Result<T, SideError> {
+    let path = dir.join(format!("{tag}.{ext}"));
+    let bytes =
+        std::fs::read(&path).map_err(|e| format!("reading checkpoint {}: {e}", path.display()))?;
+    let (v, _) = bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+        .map_err(|e| format!("decoding checkpoint {}: {e}", path.display()))?;
+    Ok(v)
+}
+
 /// In-memory checkpoints, shared between the sides built for a restart.
 pub type Store<T> = Arc<Mutex<HashMap<String, T>>>;
 
@@ -335,6 +354,8 @@ pub struct FdmCoupled {
     scratch: Vec<f64>,
     /// Called with the coupled step after every step (a progress bar).
     pub on_step: Option<Box<dyn FnMut(u64) + Send>>,
+    /// Where checkpoints are written and read (None: memory only).
+    pub checkpoint_dir: Option<PathBuf>,
 }
 
 /// History channels of the FDM side: the probes, then the interface resultant.
@@ -391,7 +412,7 @@ impl FdmCoupled {
         let ch = fdm_channels(&probes);
         let outputs = Outputs::new(out, "fdm", &ch, sc.coupling.snapshot_every > 0)?;
         let n = gps.len();
-        let mut s = FdmCoupled {
+        let s = FdmCoupled {
             model,
             dt,
             base: model_steps,
@@ -407,8 +428,8 @@ impl FdmCoupled {
             store: Arc::default(),
             scratch: Vec::new(),
             on_step: None,
+            checkpoint_dir: None,
         };
-        s.output()?;
         Ok(s)
     }
 
@@ -421,6 +442,11 @@ impl FdmCoupled {
             .fold((0.0, 0.0), |(a, b), f| (a + f[0], b + f[1]));
         v.extend([fx, fy, self.model.kinetic_energy()]);
         v
+    }
+
+    /// Writes the outputs of the current step (call once before the run, after any restore).
+    pub fn begin(&mut self) -> Result<(), record::RecordError> {
+        self.output()
     }
 
     /// Coupled time (s): 0 at the start of the coupled stage.
@@ -496,20 +522,36 @@ impl FdmSide for FdmCoupled {
         Ok(())
     }
     fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        let state = (self.model.clone(), self.forces.clone());
+        if let Some(d) = &self.checkpoint_dir {
+            save(d, tag, "fdm", &state)?;
+        }
         self.store
             .lock()
             .map_err(|_| "checkpoint store poisoned")?
-            .insert(tag.into(), (self.model.clone(), self.forces.clone()));
+            .insert(tag.into(), state);
         Ok(())
     }
     fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        let (m, f) = self
+        let mem = self
             .store
             .lock()
             .map_err(|_| "checkpoint store poisoned")?
             .get(tag)
-            .cloned()
-            .ok_or_else(|| format!("no FDM checkpoint {tag:?}"))?;
+            .cloned();
+        let (m, f): (fdm::model::Model, Vec<[f64; 2]>) = match (mem, &self.checkpoint_dir) {
+            (Some(v), _) => v,
+            (None, Some(d)) => load(d, tag, "fdm")?,
+            (None, None) => return Err(format!("no FDM checkpoint {tag:?}").into()),
+        };
+        if f.len() != self.gps.len() {
+            return Err(format!(
+                "FDM checkpoint {tag:?} has {} interface forces, the scenario {} points",
+                f.len(),
+                self.gps.len()
+            )
+            .into());
+        }
         self.model = m;
         self.forces = f;
         Ok(())
@@ -538,8 +580,14 @@ pub struct DemCoupled {
     snapshot_every: u64,
     out: Option<Outputs>,
     pub rows: Vec<Row>,
-    pub store: Store<(DemWorld, DemPipeline, u64, u32, u32)>,
+    pub store: Store<DemState>,
+    /// Where checkpoints are written and read (None: memory only).
+    pub checkpoint_dir: Option<PathBuf>,
 }
+
+/// A DEM checkpoint: world, pipeline (neighbour lists: the restart must rebuild them at the
+/// same steps), steps, first interface wall, number of interface walls.
+pub type DemState = (DemWorld, DemPipeline, u64, u32, u32);
 
 /// History channels of the DEM side.
 pub fn dem_channels() -> Vec<(String, String)> {
@@ -591,7 +639,7 @@ impl DemCoupled {
         pipe.moving_loads = m.moving_loads;
         let c = &sc.coupling;
         let outputs = Outputs::new(out, "dem", &dem_channels(), c.snapshot_every > 0)?;
-        let mut s = DemCoupled {
+        let s = DemCoupled {
             world: m.world,
             pipe,
             params: m.params,
@@ -611,9 +659,14 @@ impl DemCoupled {
             out: outputs,
             rows: Vec::new(),
             store: Arc::default(),
+            checkpoint_dir: None,
         };
-        s.output()?;
         Ok(s)
+    }
+
+    /// Writes the outputs of the current step (call once before the run, after any restore).
+    pub fn begin(&mut self) -> Result<(), record::RecordError> {
+        self.output()
     }
 
     fn wheel_force(&self) -> f64 {
@@ -762,29 +815,34 @@ impl DemSide for DemCoupled {
             .collect()
     }
     fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        let state = (
+            self.world.clone(),
+            self.pipe.clone(),
+            self.steps,
+            self.first_wall,
+            self.n_walls,
+        );
+        if let Some(d) = &self.checkpoint_dir {
+            save(d, tag, "dem", &state)?;
+        }
         self.store
             .lock()
             .map_err(|_| "checkpoint store poisoned")?
-            .insert(
-                tag.into(),
-                (
-                    self.world.clone(),
-                    self.pipe.clone(),
-                    self.steps,
-                    self.first_wall,
-                    self.n_walls,
-                ),
-            );
+            .insert(tag.into(), state);
         Ok(())
     }
     fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        let (w, p, s, first, n) = self
+        let mem = self
             .store
             .lock()
             .map_err(|_| "checkpoint store poisoned")?
             .get(tag)
-            .cloned()
-            .ok_or_else(|| format!("no DEM checkpoint {tag:?}"))?;
+            .cloned();
+        let (w, p, s, first, n): DemState = match (mem, &self.checkpoint_dir) {
+            (Some(v), _) => v,
+            (None, Some(d)) => load(d, tag, "dem")?,
+            (None, None) => return Err(format!("no DEM checkpoint {tag:?}").into()),
+        };
         self.world = w;
         self.pipe = p;
         self.steps = s;

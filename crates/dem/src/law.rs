@@ -9,7 +9,7 @@
 use crate::world::{DiskContact, ParallelBondSpec, WallContact, NONE};
 
 /// Kinematics of a rigid body as seen by a contact.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Kin {
     /// Centre of mass (m).
     pub x: [f64; 2],
@@ -199,7 +199,7 @@ pub fn parallel_bond_section(spec: &ParallelBondSpec, ra: f64, rb: f64, t: f64) 
 }
 
 /// Result of one parallel-bond update.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct BondUpdate {
     /// Force on b (N).
     pub f: [f64; 2],

@@ -9,7 +9,7 @@ use crate::world::DemWorld;
 use crate::DemError;
 
 /// One wheel: its distance behind the leading wheel and its force history.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wheel {
     /// Distance behind the first wheel (m), >= 0 (paper: 0, 2.8, 9.0, 11.8 m).
     pub offset: f64,
@@ -39,7 +39,7 @@ impl Wheel {
 }
 
 /// A set of wheels moving along a rail.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MovingLoad {
     /// Rail disks ordered by x.
     pub rail: Vec<u32>,

@@ -10,7 +10,7 @@
 use crate::world::DemWorld;
 
 /// A measurement circle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Circle {
     /// Centre (m).
     pub centre: [f64; 2],

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// The named stages of a step, in the order of the physics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Stage {
     /// Verlet-list rebuild with cell lists when a disk moved more than half the skin.
     BroadPhase,
@@ -64,7 +64,7 @@ const FREE: crate::world::Motion = crate::world::Motion {
 };
 
 /// Accumulated wall-clock seconds per stage.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Timers {
     /// Seconds per stage, indexed like [`Stage::ALL`].
     pub seconds: [f64; 6],
@@ -97,7 +97,7 @@ impl Timers {
 }
 
 /// Parameters of a step.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepParams {
     /// Time step (s).
     pub dt: f64,
@@ -132,7 +132,7 @@ impl Default for StepParams {
 }
 
 /// Working memory of the step.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct DemPipeline {
     /// Stage timers.
     pub timers: Timers,
@@ -162,7 +162,7 @@ pub struct DemPipeline {
 
 /// What a contact needs of one disk, packed in one cache line: its centre and radius and
 /// its body's centre, velocity and spin. Filled by the geometry stage.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C, align(64))]
 struct DiskKin {
     x: [f64; 2],

@@ -10,11 +10,11 @@
 use crate::DemError;
 
 /// Handle of a rigid body (index into [`Bodies`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct BodyId(pub u32);
 
 /// Handle of a wall segment (index into [`Walls`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct WallId(pub u32);
 
 /// Sentinel for "no bond" / "no cluster".
@@ -26,7 +26,7 @@ pub const NONE: u32 = u32::MAX;
 /// paper's ballast value 3e8 N/m is used as the contact stiffness (the impact reference of
 /// the verification suite assumes it). Two different materials combine in series as two
 /// PFC ball stiffnesses of 2k each: k = 2 k1 k2 / (k1 + k2) (equal to k for like pairs).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
     /// Density (kg/m3); the mass of a disk is rho pi r^2 t with its group's thickness t.
     pub density: f64,
@@ -119,7 +119,7 @@ pub(crate) fn in_range(path: &str, v: f64, lo: f64, hi: f64) -> Result<(), DemEr
 }
 
 /// How a body may move. Fixed components keep their prescribed velocity (0 for "held").
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Motion {
     /// x, y translation and rotation fixed (velocity prescribed) when true.
     pub fix: [bool; 3],
@@ -159,7 +159,7 @@ impl Motion {
 }
 
 /// Rigid bodies, one column per quantity. Angles and spins are about the out-of-plane axis.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bodies {
     /// Centre of mass (m).
     pub pos: Vec<[f64; 2]>,
@@ -209,7 +209,7 @@ impl Bodies {
 }
 
 /// Disks: the shapes that touch. Positions follow their body every step.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Disks {
     /// Centre (m).
     pub pos: Vec<[f64; 2]>,
@@ -237,7 +237,7 @@ impl Disks {
 }
 
 /// How a wall segment moves.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallMotion {
     /// Never moves.
     Fixed,
@@ -263,7 +263,7 @@ pub enum WallMotion {
 }
 
 /// Wall line segments. A disk touches a segment at its closest point (ends are rounded).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Walls {
     /// End points (m).
     pub ends: Vec<[[f64; 2]; 2]>,
@@ -302,7 +302,7 @@ impl Walls {
 /// its properties (made when the pair appears) and its history (the shear force). Kept at
 /// 40 bytes: the contact loop streams through these every step. Stiffnesses and friction
 /// live in the small table [`Contacts::props`]; the forces in [`Contacts::force`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DiskContact {
     /// Disk indices, i < j.
     pub i: u32,
@@ -322,7 +322,7 @@ pub struct DiskContact {
 }
 
 /// A disk-wall contact candidate.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallContact {
     /// Disk index.
     pub disk: u32,
@@ -349,7 +349,7 @@ pub struct WallContact {
 }
 
 /// The contact lists.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Contacts {
     /// Disk-disk candidates, sorted by (i, j).
     pub disk: Vec<DiskContact>,
@@ -363,7 +363,7 @@ pub struct Contacts {
 }
 
 /// Parallel bond (Potyondy and Cundall 2004) or contact bond parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ParallelBondSpec {
     /// Normal stiffness per area kn_bar (N/m3), paper Eq. (1): E / L.
     pub kn: f64,
@@ -378,7 +378,7 @@ pub struct ParallelBondSpec {
 }
 
 /// Bond kinds.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum BondKind {
     /// PFC contact bond: the contact between the two disks takes tension and does not slip
     /// until the normal (tensile) force reaches `normal_strength` or the shear force
@@ -394,7 +394,7 @@ pub enum BondKind {
 }
 
 /// The evolving state of one bond.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct BondState {
     /// False once broken.
     pub broken: bool,
@@ -411,7 +411,7 @@ pub struct BondState {
 }
 
 /// Bonds between disks with their state.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bonds {
     /// Bonded disks (a, b), a < b.
     pub pair: Vec<[u32; 2]>,
@@ -437,7 +437,7 @@ impl Bonds {
 }
 
 /// The whole model state.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct DemWorld {
     /// Materials, indexed by `Disks::material`.
     pub materials: Vec<Material>,

@@ -10,7 +10,7 @@
 pub type Stress = [f64; 4];
 
 /// Elastic constants of a zone.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Elastic {
     /// Bulk modulus K, Pa.
     pub k: f64,
@@ -64,7 +64,7 @@ impl Elastic {
 }
 
 /// Plane-strain Hooke coefficients a1 = K + 4G/3, a2 = K - 2G/3 and 2G (see [`Elastic::increment`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hooke {
     /// K + 4G/3.
     pub a1: f64,
@@ -88,7 +88,7 @@ impl Hooke {
 }
 
 /// Mohr-Coulomb strength parameters, stored in the derived form the return mapping uses.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MohrCoulomb {
     /// Cohesion c, Pa.
     pub cohesion: f64,
@@ -194,7 +194,7 @@ impl MohrCoulomb {
 /// The foundation's modulus law, paper Eq. (8): E = E0 (p / p0)^n, p the in-situ mean pressure
 /// (compression positive), p0 the atmospheric pressure, E0 fitted so that E equals `e_top` at the
 /// top of the layer.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PressurePower {
     /// Target modulus at the top of the layer, Pa (paper: 60 MPa).
     pub e_top: f64,

@@ -9,11 +9,11 @@
 use std::collections::BTreeMap;
 
 /// Index of a zone in the dense zone arrays.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
 pub struct ZoneId(pub u32);
 
 /// One horizontal band of zone rows with a single material, given top-down in scenarios.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LayerSpec {
     /// Layer name (used in logs and for output).
     pub name: String,
@@ -27,7 +27,7 @@ pub struct LayerSpec {
 
 /// A structured grid: reference coordinates, zone connectivity, the inverse
 /// (grid point -> zone corners) table used by the deterministic force gather, and named groups.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
     /// Zones in x.
     pub nx: usize,

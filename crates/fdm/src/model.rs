@@ -18,7 +18,7 @@ use crate::mesh::Grid;
 use crate::FdmError;
 
 /// The stages of one step, in the order of the physics (STYLE.md item 1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Stage {
     /// Velocities -> strain rates of the four triangles of each zone (mixed discretization).
     StrainRates,
@@ -56,7 +56,7 @@ impl Stage {
 }
 
 /// Accumulated wall time per stage.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Timers {
     /// Wall time per stage, in [`Stage::ALL`] order.
     pub stage: [Duration; 5],
@@ -79,7 +79,7 @@ impl Timers {
 }
 
 /// Damping of the grid-point equations of motion.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Damping {
     /// No damping.
     None,
@@ -112,7 +112,7 @@ impl Damping {
 }
 
 /// How a step is organised in passes over memory. Same arithmetic, same bits.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Pipeline {
     /// One pass per [`Stage`], each timed: the reference, for profiling.
     Staged,
@@ -122,7 +122,7 @@ pub enum Pipeline {
 
 /// Small strain (geometry of the reference grid) or large strain (coordinates updated every
 /// step, stresses rotated with the Jaumann rate). The paper runs FLAC in large-strain mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum StrainMode {
     /// Kernels use the reference coordinates.
     Small,
@@ -132,7 +132,7 @@ pub enum StrainMode {
 
 /// One grid point of a viscous-spring artificial boundary (Liu and Li 2005; paper Eq. 9-10),
 /// already multiplied by the grid point's tributary length.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ViscousGp {
     /// Grid point.
     pub gp: u32,
@@ -149,7 +149,7 @@ pub struct ViscousGp {
 }
 
 /// A material as the model uses it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
     /// Name from the scenario.
     pub name: String,
@@ -166,7 +166,7 @@ pub struct Material {
 }
 
 /// A time-dependent force at one grid point: `force * f(t)`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PointLoad {
     /// Grid point.
     pub gp: u32,
@@ -177,7 +177,7 @@ pub struct PointLoad {
 }
 
 /// Time functions of loads.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum TimeFn {
     /// 1 for all t.
     Constant,
@@ -242,7 +242,7 @@ pub const FIX_X: u8 = 1;
 pub const FIX_Y: u8 = 2;
 
 /// The FDM model: everything a step reads and writes.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Model {
     /// The grid (reference configuration, connectivity, groups).
     pub grid: Grid,
