@@ -44,6 +44,20 @@ pub fn run(out: &Path) -> anyhow::Result<u8> {
         ));
     } else {
         eprintln!("verify-coupling: python3 not found; the Python stand-in cases fail");
+        for name in [
+            "python_winkler_settlement",
+            "python_winkler_period",
+            "python_pressure_client",
+        ] {
+            report.push(record::Case::absolute(
+                name,
+                f64::NAN,
+                0.0,
+                0.0,
+                "-",
+                "not run: python3 not found",
+            ));
+        }
     }
     for (name, f) in list {
         let t0 = Instant::now();
