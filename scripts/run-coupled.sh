@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 scenario=${1:?usage: scripts/run-coupled.sh SCENARIO [OUT]}
 out=${2:-}
 [ -f "$scenario" ] || { echo "run-coupled: no scenario file $scenario" >&2; exit 2; }
-bin=${BIN:-target/release}
+bin=${BIN:-${CARGO_TARGET_DIR:-target}/release}
 if [ -z "${BIN:-}" ]; then
   cargo build --release -q -p fdm-server -p dem-server || exit 3
 fi
