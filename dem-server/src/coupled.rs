@@ -89,7 +89,7 @@ pub fn connect(
     Ok(0)
 }
 
-/// Exit code of a coupling error (docs/parts/coupling-wiring.md).
+/// Exit code of a coupling error (docs/physics.md).
 pub fn exit_code(e: &anyhow::Error) -> Option<i32> {
     use CouplingError::*;
     if e.downcast_ref::<coupling::solvers::ScenarioError>()

@@ -18,7 +18,7 @@ pub fn token(flag: Option<String>) -> anyhow::Result<String> {
     }
 }
 
-/// Exit code of a coupling error (docs/parts/coupling-wiring.md).
+/// Exit code of a coupling error (docs/physics.md).
 pub fn coupling_exit_code(e: &anyhow::Error) -> Option<u8> {
     use CouplingError::*;
     if e.downcast_ref::<coupling::solvers::ScenarioError>()

@@ -4,7 +4,7 @@
 //!   scenario with histories (HDF5) and snapshots (VTU/PVD).
 //! - `fdm-server verify --out target/verify/fdm.json`: the verification suite (issue 2's table).
 //! - `fdm-server bench [--steps N]`: zone-steps per second on the paper's block at 1 and 2 threads.
-//! - `fdm-server refine`: the mesh-refinement study of docs/parts/fdm-verification.md.
+//! - `fdm-server refine`: the mesh-refinement study of docs/verification.md.
 //!
 //! Exit codes: 0 success, 1 a verification case failed, 2 bad input (scenario, arguments),
 //! 3 I/O or output error, 4 non-finite state or no convergence, 5 internal error.

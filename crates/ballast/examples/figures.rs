@@ -1,6 +1,6 @@
 //! Regenerates the shipped library sheets (scenarios/ballast/library), the grading figures
 //! like the paper's Fig. 3, fill pictures like Fig. 2, the sleeper clump, and prints the tables
-//! quoted in docs/parts/ballast-*.md.
+//! quoted in docs/physics.md, docs/verification.md and docs/benchmarks.md.
 //! `cargo run --release -p ballast --example figures`
 use ballast::fill::{quality, FillSpec};
 use ballast::geom::P2;

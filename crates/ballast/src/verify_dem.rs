@@ -79,7 +79,7 @@ fn rigid_shear() -> ShearToml {
 /// 150 kPa, then calibration of (friction, kn) from friction 0.9 and kn 6e8 N/m. The sample is
 /// the rigid-block box (fast, and its peaks depend on friction alone, tau = mu sigma): on
 /// the 79-stone ballast sample the peaks change by about 1 % for 5 % of friction near 0.6,
-/// less than their scatter (docs/parts/ballast-verification.md), so friction is not
+/// less than their scatter (docs/verification.md), so friction is not
 /// identifiable there to 5 %. Returns the recovered friction and the calibration.
 pub fn calibration_check() -> Result<(f64, crate::calibrate::Calibration), BallastError> {
     let sig = [50e3, 150e3];

@@ -2,7 +2,7 @@
 //! `fdm::model::Model` as the [`FdmSide`] (the paper's FLAC subgrade), [`DemCoupled`] a
 //! `dem::DemWorld` as the [`DemSide`] (the paper's PFC track), and [`CoupledScenario`] is the
 //! one TOML file both servers read: an `[fdm]` part (the FDM scenario format of
-//! `docs/parts/fdm-scenario.md`), a `[dem]` part (the DEM scenario format) and a `[coupling]`
+//! `docs/scenarios.md`), a `[dem]` part (the DEM scenario format) and a `[coupling]`
 //! part (interface, interface contact law, slice thickness, schedule, outputs).
 //!
 //! The loop is the paper's (section 2.3, Fig. 8): the FDM sends x_n, v_n of the interface grid

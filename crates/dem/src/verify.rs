@@ -1,6 +1,6 @@
 //! Verification cases of issue 3. Each returns a [`CaseResult`] with the reference, its
 //! source and the tolerance; `dem-server verify` writes them in the DESIGN.md format and the
-//! tests in `tests/` assert the same tolerances. See docs/parts/dem-verification.md.
+//! tests in `tests/` assert the same tolerances. See docs/verification.md.
 
 use crate::pipeline::{stable_dt, DemPipeline, StepParams};
 use crate::world::{BondKind, DemWorld, Material, Motion, ParallelBondSpec, WallMotion};
@@ -301,7 +301,7 @@ pub fn rail_simply_supported() -> Result<(CaseResult, DemWorld), DemError> {
 }
 
 /// The same beam; `roller = false` holds both end disks in both directions (pin-pin), the
-/// variant that shows the membrane stiffening (docs/parts/dem-verification.md).
+/// variant that shows the membrane stiffening (docs/verification.md).
 pub fn rail_simply_supported_with(roller: bool) -> Result<(CaseResult, DemWorld), DemError> {
     let mut w = DemWorld::new();
     let ids = rail(&mut w, 41, 0.0)?;

@@ -1,4 +1,4 @@
-//! Align, locate, explain: the diagnosis proper (`docs/parts/diagnose-physics.md`).
+//! Align, locate, explain: the diagnosis proper (`docs/physics.md`).
 
 use crate::forward::{
     chain, held_sleepers, sample_uniform, simulate, site_centre, Fidelity, Sim, CASE, RUN,

@@ -5,7 +5,7 @@
 //! fit the best candidates with a derivative-free optimiser (Nelder-Mead) and choose between
 //! them with an information criterion (BIC).
 //!
-//! Methods and their sources: `docs/parts/diagnose-physics.md`.
+//! Methods and their sources: `docs/physics.md`.
 
 // Index loops mirror the signal-processing formulas (sample n, bin k, channel c).
 #![allow(clippy::needless_range_loop)]

@@ -343,7 +343,7 @@ pub fn flamant_cases(dx: f64) -> Result<Vec<Case>, FdmError> {
 /// The paper's subgrade layers (Table 4) over the foundation (E0 law of Eq. 8), as a column of
 /// `nx` zones 0.05 m tall, rows as in the paper's block (0.6 / 1.9 / 3.1 / 4.4 m).
 /// Foundation density and Poisson's ratio are not in the paper: 1800 kg/m3 and 0.3 (those of the
-/// subgrade body, a medium-strength sand silt), documented in docs/parts/fdm-physics.md.
+/// subgrade body, a medium-strength sand silt), documented in docs/physics.md.
 pub fn paper_layers() -> (Vec<LayerSpec>, Vec<Material>) {
     let mats = vec![
         elastic("surface_layer", 180e6, 0.25, 1950.0),

@@ -62,7 +62,7 @@ fn flamant() {
 }
 
 /// Refined (0.05 m zones): slow, a static solve on 40,000 zones; the refinement study in
-/// docs/parts/fdm-verification.md.
+/// docs/verification.md.
 #[test]
 #[ignore]
 fn flamant_refined() {

@@ -39,7 +39,7 @@ pub struct Sample<'a> {
 /// the top rail mode and the local oscillators (contact + pad on the rail's point mass
 /// m l / N, each sleeper on pad + ballast, each ballast mass on its springs); 1.6 / omega_max
 /// keeps margin for damping and the stiffening Hertz contact (runs at 1.6 stayed stable, see
-/// `docs/parts/vtdm-benchmarks.md`).
+/// `docs/benchmarks.md`).
 pub fn zhai_stable_step(model: &Model) -> f64 {
     let wmax = model.omega2.last().copied().unwrap_or(0.0).sqrt();
     let w3 = 3.0 * model.vehicle.static_wheel_load();

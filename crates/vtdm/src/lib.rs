@@ -6,7 +6,7 @@
 //! irregularity from a file or a named PSD; local defects; Zhai's explicit integrator and
 //! Newmark's average acceleration as a cross-check.
 //!
-//! Equations and sources: `docs/parts/vtdm-physics.md`.
+//! Equations and sources: `docs/physics.md`.
 
 // Index loops mirror the equations (sleeper i, mode k, wheel j) and keep several arrays in step.
 #![allow(clippy::needless_range_loop)]

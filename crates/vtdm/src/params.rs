@@ -10,7 +10,7 @@ pub const GRAVITY: f64 = 9.81;
 
 /// Full-vehicle parameters as printed in Table A1. The model is the half vehicle on one rail
 /// (Zhai and Sun 1994): masses and inertias are halved internally, suspension values are per
-/// side (see `docs/parts/vtdm-physics.md`, "How Table A1 is read").
+/// side (see `docs/physics.md`, "How Table A1 is read").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VehicleParams {

@@ -1,4 +1,4 @@
-//! `diagnose make-case | run | verify`: see `docs/parts/diagnose-physics.md`.
+//! `diagnose make-case | run | verify`: see `docs/physics.md`.
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
