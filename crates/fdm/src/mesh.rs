@@ -9,7 +9,9 @@
 use std::collections::BTreeMap;
 
 /// Index of a zone in the dense zone arrays.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub struct ZoneId(pub u32);
 
 /// One horizontal band of zone rows with a single material, given top-down in scenarios.
