@@ -16,8 +16,9 @@ out=${2:-out}
 mkdir -p "$out"
 echo "== building (release)"
 cargo build --release -q -p fdm-server -p dem-server -p vtdm
+bin=${CARGO_TARGET_DIR:-target}/release
 echo "== vehicle-track model: scenarios/vtdm/paper-hxd1.toml"
-target/release/vtdm run scenarios/vtdm/paper-hxd1.toml --out "$out/vtdm/loads.h5"
+"$bin/vtdm" run scenarios/vtdm/paper-hxd1.toml --out "$out/vtdm/loads.h5"
 echo "== coupled run: $scenario"
-BIN=target/release scripts/run-coupled.sh "$scenario" "$out/coupled"
+BIN="$bin" scripts/run-coupled.sh "$scenario" "$out/coupled"
 echo "== done: outputs in $out/ (open the .pvd files in ParaView; PNG plots beside them)"
