@@ -242,7 +242,11 @@ fn server_killed_mid_run() {
             );
             std::thread::sleep(Duration::from_millis(2));
         }
-        g.0.as_mut().unwrap().kill().unwrap();
+        let child = g.0.as_mut().unwrap();
+        child.kill().unwrap();
+        // Reap it: HDF5 1.10 locks its files, and the kernel drops the lock only once the
+        // process is gone, which `kill` does not wait for.
+        child.wait().unwrap();
         let (r, t0) = h.join().unwrap();
         (r, t0.elapsed())
     });
