@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use coupling::solvers::{CoupledScenario, DemCoupled};
-use coupling::{CouplingError, SideConfig};
+use coupling::SideConfig;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -15,22 +15,10 @@ pub fn connect(
     restart: Option<u64>,
 ) -> Result<i32> {
     let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
-    let token = match token_flag.or_else(|| std::env::var("DFCP_TOKEN").ok()) {
-        Some(t) if !t.is_empty() => t,
-        _ => anyhow::bail!(
-            "no run token: pass --token or set DFCP_TOKEN (the launcher hands the same one to both sides)"
-        ),
-    };
+    let token = coupling::cli::run_token(token_flag)?;
     let out = out.unwrap_or_else(|| PathBuf::from(&sc.coupling.output_dir));
     let mut opts = sc.tcp_options();
-    if let Some(t) = timeout {
-        anyhow::ensure!(
-            t.is_finite() && t > 0.0,
-            "--timeout must be a positive number of seconds, got {t}"
-        );
-        opts.timeout = Duration::from_secs_f64(t);
-        opts.connect_timeout = Duration::from_secs_f64(t);
-    }
+    coupling::cli::apply_timeout(&mut opts, timeout)?;
     let addr = server
         .parse()
         .with_context(|| format!("--server {server:?} is not host:port"))?;
@@ -87,23 +75,6 @@ pub fn connect(
     .ok();
     eprintln!("dem: outputs in {}", out.display());
     Ok(0)
-}
-
-/// Exit code of a coupling error (docs/physics.md).
-pub fn exit_code(e: &anyhow::Error) -> Option<i32> {
-    use CouplingError::*;
-    if e.downcast_ref::<coupling::solvers::ScenarioError>()
-        .is_some()
-    {
-        return Some(2);
-    }
-    e.downcast_ref::<CouplingError>().map(|c| match c {
-        Handshake { .. } | Config(_) => 2,
-        PeerAborted { reason, .. } if reason.contains("handshake refused") => 2,
-        NonFinite { .. } | Solver { .. } => 4,
-        Mapping { .. } => 5,
-        _ => 6,
-    })
 }
 
 /// The error and its causes, each once (a coupling error already quotes its source).

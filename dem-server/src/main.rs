@@ -141,8 +141,8 @@ fn main() {
         Err(e) => {
             eprintln!("error: {}", coupled::error_text(&e));
             // exit codes: 2 input error, 3 I/O, 4 non-finite state, 6 wire, 1 other
-            if let Some(c) = coupled::exit_code(&e) {
-                std::process::exit(c);
+            if let Some(c) = coupling::cli::exit_code(e.chain()) {
+                std::process::exit(c.into());
             }
             match e.downcast_ref::<dem::DemError>() {
                 Some(dem::DemError::NonFinite { .. }) => 4,

@@ -8,34 +8,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// The run token: the flag, else `DFCP_TOKEN` (set by scripts/run-coupled.sh).
-pub fn token(flag: Option<String>) -> anyhow::Result<String> {
-    match flag.or_else(|| std::env::var("DFCP_TOKEN").ok()) {
-        Some(t) if !t.is_empty() => Ok(t),
-        _ => anyhow::bail!(
-            "no run token: pass --token or set DFCP_TOKEN (the launcher hands the same one to both sides)"
-        ),
-    }
-}
-
-/// Exit code of a coupling error (docs/physics.md).
-pub fn coupling_exit_code(e: &anyhow::Error) -> Option<u8> {
-    use CouplingError::*;
-    if e.downcast_ref::<coupling::solvers::ScenarioError>()
-        .is_some()
-    {
-        return Some(2);
-    }
-    e.downcast_ref::<CouplingError>().map(|c| match c {
-        Handshake { .. } | Config(_) => 2,
-        PeerAborted { reason, .. } if reason.contains("handshake refused") => 2,
-        NonFinite { .. } => 4,
-        Solver { .. } => 4,
-        Mapping { .. } => 5,
-        _ => 6,
-    })
-}
-
 #[allow(clippy::too_many_arguments)]
 pub fn serve(
     path: &Path,
@@ -47,17 +19,10 @@ pub fn serve(
     restart: Option<u64>,
 ) -> anyhow::Result<u8> {
     let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
-    let token = token(token_flag)?;
+    let token = coupling::cli::run_token(token_flag)?;
     let out = out.unwrap_or_else(|| PathBuf::from(&sc.coupling.output_dir));
     let mut opts = sc.tcp_options();
-    if let Some(t) = timeout {
-        anyhow::ensure!(
-            t.is_finite() && t > 0.0,
-            "--timeout must be a positive number of seconds, got {t}"
-        );
-        opts.timeout = Duration::from_secs_f64(t);
-        opts.connect_timeout = Duration::from_secs_f64(t);
-    }
+    coupling::cli::apply_timeout(&mut opts, timeout)?;
     let addr = listen
         .parse()
         .with_context(|| format!("--listen {listen:?} is not host:port"))?;

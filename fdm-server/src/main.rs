@@ -166,7 +166,7 @@ fn main() -> ExitCode {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("fdm-server: error: {}", coupled::error_text(&e));
-            ExitCode::from(coupled::coupling_exit_code(&e).unwrap_or_else(|| exit_code(&e)))
+            ExitCode::from(coupling::cli::exit_code(e.chain()).unwrap_or_else(|| exit_code(&e)))
         }
     }
 }

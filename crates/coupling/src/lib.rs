@@ -32,6 +32,7 @@
 
 #[cfg(feature = "solvers")]
 pub mod cases;
+pub mod cli;
 mod error;
 pub mod mapping;
 mod participant;

@@ -1,0 +1,89 @@
+//! What both server binaries need around a coupled run, kept in one place so the two sides
+//! cannot drift apart: the run token, the timeout flag, and exit codes by cause (DESIGN.md:
+//! 2 bad input or a refused handshake, 4 non-finite state, 5 internal, 6 wire fault).
+
+use crate::{CouplingError, TcpOptions};
+use std::time::Duration;
+
+/// The run token: the flag, else `DFCP_TOKEN` (set by scripts/run-coupled.sh, which makes a
+/// fresh one per run and hands it to both sides, off the command line).
+pub fn run_token(flag: Option<String>) -> Result<String, CouplingError> {
+    match flag.or_else(|| std::env::var("DFCP_TOKEN").ok()) {
+        Some(t) if !t.is_empty() => Ok(t),
+        _ => Err(CouplingError::Config(
+            "no run token: pass --token or set DFCP_TOKEN (the launcher hands the same one to both sides)"
+                .into(),
+        )),
+    }
+}
+
+/// Applies a `--timeout SECONDS` flag to both the frame and the connect timeouts.
+pub fn apply_timeout(opts: &mut TcpOptions, secs: Option<f64>) -> Result<(), CouplingError> {
+    if let Some(t) = secs {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(CouplingError::Config(format!(
+                "--timeout must be a positive number of seconds, got {t}"
+            )));
+        }
+        opts.timeout = Duration::from_secs_f64(t);
+        opts.connect_timeout = Duration::from_secs_f64(t);
+    }
+    Ok(())
+}
+
+impl CouplingError {
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> u8 {
+        use CouplingError::*;
+        match self {
+            Handshake { .. } | Config(_) => 2,
+            PeerAborted { reason, .. } if reason.contains("handshake refused") => 2,
+            NonFinite { .. } | Solver { .. } => 4,
+            Mapping { .. } => 5,
+            _ => 6,
+        }
+    }
+}
+
+/// The exit code of the first coupling error (or coupled-scenario error: 2) among an error's
+/// causes, e.g. `exit_code(err.chain())` for an `anyhow::Error`; `None` when there is none.
+pub fn exit_code<'a>(
+    causes: impl IntoIterator<Item = &'a (dyn std::error::Error + 'static)>,
+) -> Option<u8> {
+    for c in causes {
+        #[cfg(feature = "solvers")]
+        if c.downcast_ref::<crate::solvers::ScenarioError>().is_some() {
+            return Some(2);
+        }
+        if let Some(e) = c.downcast_ref::<CouplingError>() {
+            return Some(e.exit_code());
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_by_cause() {
+        let e = CouplingError::Config("x".into());
+        assert_eq!(
+            exit_code([&e as &(dyn std::error::Error + 'static)]),
+            Some(2)
+        );
+        let e = CouplingError::PeerAborted {
+            step: 3,
+            reason: "solver blew up".into(),
+        };
+        assert_eq!(e.exit_code(), 6);
+        let io = std::io::Error::other("not coupling");
+        assert_eq!(exit_code([&io as &(dyn std::error::Error + 'static)]), None);
+        let mut o = TcpOptions::default();
+        assert!(apply_timeout(&mut o, Some(-1.0)).is_err());
+        apply_timeout(&mut o, Some(2.5)).unwrap();
+        assert_eq!(o.timeout, Duration::from_millis(2500));
+        assert!(run_token(Some("abc".into())).is_ok_and(|t| t == "abc"));
+    }
+}
