@@ -54,7 +54,38 @@ enum Cmd {
     },
 }
 
-fn main() -> Result<()> {
+/// Exit codes by cause (DESIGN.md): 2 bad input, 3 I/O, 4 non-finite state, 1 otherwise
+/// (including a verification case outside its tolerance).
+fn exit_code(e: &anyhow::Error) -> i32 {
+    use ballast::error::BallastError as B;
+    for c in e.chain() {
+        match c.downcast_ref::<B>() {
+            Some(B::Scenario { .. } | B::Invalid { .. } | B::Png { .. }) => return 2,
+            Some(B::Io { .. } | B::Record(_)) => return 3,
+            _ => {}
+        }
+        if let Some(d) = c.downcast_ref::<dem::DemError>() {
+            return match d {
+                dem::DemError::NonFinite { .. } => 4,
+                dem::DemError::Io { .. } => 3,
+                _ => 2,
+            };
+        }
+        if c.downcast_ref::<std::io::Error>().is_some() {
+            return 3;
+        }
+    }
+    1
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("ballast: error: {e:#}");
+        std::process::exit(exit_code(&e));
+    }
+}
+
+fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Pack { scenario, out } => {
