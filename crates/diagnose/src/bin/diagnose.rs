@@ -61,7 +61,45 @@ enum Cmd {
     },
 }
 
-fn main() -> Result<()> {
+/// Exit codes by cause (DESIGN.md): 2 bad input (recording, sensors, scenario, flags),
+/// 3 I/O, 4 non-finite forward model, 1 otherwise (including failed verification cases).
+fn exit_code(e: &anyhow::Error) -> i32 {
+    use diagnose::DiagError as D;
+    for c in e.chain() {
+        match c.downcast_ref::<D>() {
+            Some(D::File { .. } | D::Csv { .. } | D::Invalid { .. }) => return 2,
+            Some(D::Record(_)) => return 3,
+            Some(D::Vtdm(v)) => {
+                return match v {
+                    vtdm::VtdmError::NonFinite { .. } => 4,
+                    vtdm::VtdmError::Record(_) => 3,
+                    _ => 2,
+                }
+            }
+            _ => {}
+        }
+        if let Some(v) = c.downcast_ref::<vtdm::VtdmError>() {
+            return match v {
+                vtdm::VtdmError::NonFinite { .. } => 4,
+                vtdm::VtdmError::Record(_) => 3,
+                _ => 2,
+            };
+        }
+        if c.downcast_ref::<std::io::Error>().is_some() {
+            return 3;
+        }
+    }
+    1
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("diagnose: error: {e:#}");
+        std::process::exit(exit_code(&e));
+    }
+}
+
+fn real_main() -> Result<()> {
     match Cli::parse().cmd {
         Cmd::MakeCase {
             scenario,
