@@ -139,7 +139,7 @@ fn main() {
     let code = match real_main(cli) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("error: {}", coupled::error_text(&e));
+            eprintln!("error: {}", coupling::cli::error_text(e.chain()));
             // exit codes: 2 input error, 3 I/O, 4 non-finite state, 6 wire, 1 other
             if let Some(c) = coupling::cli::exit_code(e.chain()) {
                 std::process::exit(c.into());

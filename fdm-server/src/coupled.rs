@@ -183,18 +183,3 @@ pub fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
     );
     Ok(0)
 }
-
-/// The error and its causes, each once (a coupling error already quotes its source).
-pub fn error_text(e: &anyhow::Error) -> String {
-    let mut out = String::new();
-    for c in e.chain() {
-        let s = c.to_string();
-        if !out.contains(&s) {
-            if !out.is_empty() {
-                out.push_str(": ");
-            }
-            out.push_str(&s);
-        }
-    }
-    out
-}

@@ -165,7 +165,10 @@ fn main() -> ExitCode {
     match res {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("fdm-server: error: {}", coupled::error_text(&e));
+            eprintln!(
+                "fdm-server: error: {}",
+                coupling::cli::error_text(e.chain())
+            );
             ExitCode::from(coupling::cli::exit_code(e.chain()).unwrap_or_else(|| exit_code(&e)))
         }
     }

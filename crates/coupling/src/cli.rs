@@ -62,6 +62,24 @@ pub fn exit_code<'a>(
     None
 }
 
+/// An error and its causes, each once, joined by ": " (a coupling error already quotes its
+/// source, so printing the whole chain naively repeats it), e.g. `error_text(err.chain())`.
+pub fn error_text<'a>(
+    causes: impl IntoIterator<Item = &'a (dyn std::error::Error + 'static)>,
+) -> String {
+    let mut out = String::new();
+    for c in causes {
+        let s = c.to_string();
+        if !out.contains(&s) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&s);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -85,5 +103,9 @@ mod tests {
         apply_timeout(&mut o, Some(2.5)).unwrap();
         assert_eq!(o.timeout, Duration::from_millis(2500));
         assert!(run_token(Some("abc".into())).is_ok_and(|t| t == "abc"));
+        let inner = std::io::Error::other("peer gone");
+        let outer = CouplingError::Config("step 3: peer gone".into());
+        let chain: [&(dyn std::error::Error + 'static); 2] = [&outer, &inner];
+        assert_eq!(error_text(chain), "step 3: peer gone");
     }
 }
