@@ -6,7 +6,7 @@
 #   OUT/coupled/   histories (HDF5 + CSV) of both sides, ParaView series (.pvd), coupled.png
 #   OUT/vtdm/      wheel-rail forces P1..P4 (loads.h5, CSV) and the Fig. 9-style PNG
 # Usage: scripts/run.sh [COUPLED_SCENARIO.toml] [OUT]
-#   default scenario: scenarios/coupled/quick.toml (about a minute on two cores)
+#   default scenario: scenarios/coupled/quick.toml (15,000 coupled steps, a few seconds on two cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/deps.sh
