@@ -281,6 +281,44 @@ fn load<T: serde::de::DeserializeOwned>(dir: &Path, tag: &str, ext: &str) -> Res
 /// In-memory checkpoints, shared between the sides built for a restart.
 pub type Store<T> = Arc<Mutex<HashMap<String, T>>>;
 
+/// Keeps a checkpoint in the store and, when the side has a folder, in `dir/<tag>.<ext>`.
+fn keep<T: serde::Serialize>(
+    store: &Store<T>,
+    dir: Option<&Path>,
+    tag: &str,
+    ext: &str,
+    state: T,
+) -> Result<(), SideError> {
+    if let Some(d) = dir {
+        save(d, tag, ext, &state)?;
+    }
+    store
+        .lock()
+        .map_err(|_| "checkpoint store poisoned")?
+        .insert(tag.into(), state);
+    Ok(())
+}
+
+/// A checkpoint from the store, else from `dir/<tag>.<ext>` (a restarted process).
+fn fetch<T: Clone + serde::de::DeserializeOwned>(
+    store: &Store<T>,
+    dir: Option<&Path>,
+    tag: &str,
+    ext: &str,
+    side: &str,
+) -> Result<T, SideError> {
+    let mem = store
+        .lock()
+        .map_err(|_| "checkpoint store poisoned")?
+        .get(tag)
+        .cloned();
+    match (mem, dir) {
+        (Some(v), _) => Ok(v),
+        (None, Some(d)) => load(d, tag, ext),
+        (None, None) => Err(format!("no {side} checkpoint {tag:?}").into()),
+    }
+}
+
 /// One history row kept in memory: (step, values).
 pub type Row = (u64, Vec<f64>);
 
@@ -523,27 +561,22 @@ impl FdmSide for FdmCoupled {
     }
     fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
         let state = (self.model.clone(), self.forces.clone());
-        if let Some(d) = &self.checkpoint_dir {
-            save(d, tag, "fdm", &state)?;
-        }
-        self.store
-            .lock()
-            .map_err(|_| "checkpoint store poisoned")?
-            .insert(tag.into(), state);
-        Ok(())
+        keep(
+            &self.store,
+            self.checkpoint_dir.as_deref(),
+            tag,
+            "fdm",
+            state,
+        )
     }
     fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        let mem = self
-            .store
-            .lock()
-            .map_err(|_| "checkpoint store poisoned")?
-            .get(tag)
-            .cloned();
-        let (m, f): (fdm::model::Model, Vec<[f64; 2]>) = match (mem, &self.checkpoint_dir) {
-            (Some(v), _) => v,
-            (None, Some(d)) => load(d, tag, "fdm")?,
-            (None, None) => return Err(format!("no FDM checkpoint {tag:?}").into()),
-        };
+        let (m, f) = fetch(
+            &self.store,
+            self.checkpoint_dir.as_deref(),
+            tag,
+            "fdm",
+            "FDM",
+        )?;
         if f.len() != self.gps.len() {
             return Err(format!(
                 "FDM checkpoint {tag:?} has {} interface forces, the scenario {} points",
@@ -822,27 +855,22 @@ impl DemSide for DemCoupled {
             self.first_wall,
             self.n_walls,
         );
-        if let Some(d) = &self.checkpoint_dir {
-            save(d, tag, "dem", &state)?;
-        }
-        self.store
-            .lock()
-            .map_err(|_| "checkpoint store poisoned")?
-            .insert(tag.into(), state);
-        Ok(())
+        keep(
+            &self.store,
+            self.checkpoint_dir.as_deref(),
+            tag,
+            "dem",
+            state,
+        )
     }
     fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        let mem = self
-            .store
-            .lock()
-            .map_err(|_| "checkpoint store poisoned")?
-            .get(tag)
-            .cloned();
-        let (w, p, s, first, n): DemState = match (mem, &self.checkpoint_dir) {
-            (Some(v), _) => v,
-            (None, Some(d)) => load(d, tag, "dem")?,
-            (None, None) => return Err(format!("no DEM checkpoint {tag:?}").into()),
-        };
+        let (w, p, s, first, n): DemState = fetch(
+            &self.store,
+            self.checkpoint_dir.as_deref(),
+            tag,
+            "dem",
+            "DEM",
+        )?;
         self.world = w;
         self.pipe = p;
         self.steps = s;
