@@ -597,7 +597,12 @@ impl DemPipeline {
         let mut new_pairs = std::mem::take(&mut self.scratch_pairs);
         new_pairs.clear();
         if n > 0 {
-            let rmax = d.radius.iter().cloned().fold(0.0, f64::max);
+            // Cells are sized for the small disks only: a few large disks (the paper's 75 mm
+            // rail disks among 4 mm ballast disks) would otherwise make every cell hold hundreds
+            // of ballast disks and the search quadratic in them. The large disks are searched
+            // against the cells their reach covers, and among themselves directly. The pair set
+            // is the same either way (all pairs closer than skin), so results do not change.
+            let (r_small, big) = split_large(&d.radius);
             let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
             for p in &d.pos {
                 for a in 0..2 {
@@ -605,7 +610,7 @@ impl DemPipeline {
                     hi[a] = hi[a].max(p[a]);
                 }
             }
-            let mut h = 2.0 * rmax + skin;
+            let mut h = 2.0 * r_small + skin;
             let mut nx;
             let mut ny;
             loop {
@@ -616,26 +621,29 @@ impl DemPipeline {
                 }
                 h *= 2.0;
             }
-            let cell_of = |p: [f64; 2]| -> usize {
-                let cx = (((p[0] - lo[0]) / h) as usize).min(nx - 1);
-                let cy = (((p[1] - lo[1]) / h) as usize).min(ny - 1);
-                cy * nx + cx
-            };
+            let cell_x = |x: f64| (((x - lo[0]) / h).max(0.0) as usize).min(nx - 1);
+            let cell_y = |y: f64| (((y - lo[1]) / h).max(0.0) as usize).min(ny - 1);
+            let cell_of = |p: [f64; 2]| -> usize { cell_y(p[1]) * nx + cell_x(p[0]) };
+            let is_big = |k: usize| d.radius[k] > r_small;
             self.cell_start.clear();
             self.cell_start.resize(nx * ny + 1, 0);
-            for p in &d.pos {
-                self.cell_start[cell_of(*p) + 1] += 1;
+            for (k, p) in d.pos.iter().enumerate() {
+                if !is_big(k) {
+                    self.cell_start[cell_of(*p) + 1] += 1;
+                }
             }
             for c in 0..nx * ny {
                 self.cell_start[c + 1] += self.cell_start[c];
             }
             self.cells.clear();
-            self.cells.resize(n, 0);
+            self.cells.resize(n - big.len(), 0);
             let mut fill: Vec<u32> = self.cell_start[..nx * ny].to_vec();
             for (k, p) in d.pos.iter().enumerate() {
-                let c = cell_of(*p);
-                self.cells[fill[c] as usize] = k as u32;
-                fill[c] += 1;
+                if !is_big(k) {
+                    let c = cell_of(*p);
+                    self.cells[fill[c] as usize] = k as u32;
+                    fill[c] += 1;
+                }
             }
             let blank = |i: u32, j: u32| DiskContact {
                 i,
@@ -646,6 +654,8 @@ impl DemPipeline {
                 cs: 0.0,
                 fs: 0.0,
             };
+            let candidate =
+                |i: u32, j: u32| d.body[i as usize] != d.body[j as usize] && close(d, i, j, skin);
             for cy in 0..ny {
                 for cx in 0..nx {
                     let c = cy * nx + cx;
@@ -655,7 +665,7 @@ impl DemPipeline {
                     let neigh: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
                     for (ia, &i) in a.iter().enumerate() {
                         for &j in &a[ia + 1..] {
-                            if close(d, i, j, skin) {
+                            if candidate(i, j) {
                                 new_pairs.push(blank(i.min(j), i.max(j)));
                             }
                         }
@@ -670,11 +680,36 @@ impl DemPipeline {
                             [self.cell_start[q] as usize..self.cell_start[q + 1] as usize];
                         for &i in a {
                             for &j in bq {
-                                if close(d, i, j, skin) {
+                                if candidate(i, j) {
                                     new_pairs.push(blank(i.min(j), i.max(j)));
                                 }
                             }
                         }
+                    }
+                }
+            }
+            // large disks: against every small disk in the cells within their reach, then
+            // against each other
+            for (bi, &i) in big.iter().enumerate() {
+                let p = d.pos[i as usize];
+                let reach = d.radius[i as usize] + r_small + skin;
+                let (x0, x1) = (cell_x(p[0] - reach), cell_x(p[0] + reach));
+                let (y0, y1) = (cell_y(p[1] - reach), cell_y(p[1] + reach));
+                for cy in y0..=y1 {
+                    for cx in x0..=x1 {
+                        let c = cy * nx + cx;
+                        for &j in &self.cells
+                            [self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
+                        {
+                            if candidate(i, j) {
+                                new_pairs.push(blank(i.min(j), i.max(j)));
+                            }
+                        }
+                    }
+                }
+                for &j in &big[bi + 1..] {
+                    if candidate(i, j) {
+                        new_pairs.push(blank(i.min(j), i.max(j)));
                     }
                 }
             }
@@ -908,6 +943,34 @@ impl DemPipeline {
 }
 
 #[inline(always)]
+/// The cell radius of the broad phase and the disks larger than it: radii above four times the
+/// median are "large" when they are few (at most sqrt(n) of them, so that checking them
+/// against each other stays cheap); otherwise every disk is small and the cells are sized for
+/// the largest. Returns (largest small radius, large disk indices in ascending order).
+fn split_large(radius: &[f64]) -> (f64, Vec<u32>) {
+    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let n = radius.len();
+    if n < 64 {
+        return (rmax, Vec::new());
+    }
+    let mut sorted = radius.to_vec();
+    let mid = n / 2;
+    let (_, med, _) = sorted.select_nth_unstable_by(mid, f64::total_cmp);
+    let cut = 4.0 * *med;
+    let big: Vec<u32> = (0..n as u32)
+        .filter(|&k| radius[k as usize] > cut)
+        .collect();
+    if big.is_empty() || big.len() * big.len() > n {
+        return (rmax, Vec::new());
+    }
+    let r_small = radius
+        .iter()
+        .cloned()
+        .filter(|&r| r <= cut)
+        .fold(0.0, f64::max);
+    (r_small, big)
+}
+
 fn close(d: &crate::world::Disks, i: u32, j: u32, skin: f64) -> bool {
     let (a, b) = (d.pos[i as usize], d.pos[j as usize]);
     let r = d.radius[i as usize] + d.radius[j as usize] + skin;

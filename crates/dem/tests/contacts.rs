@@ -139,3 +139,53 @@ fn contact_bond_breaks_at_strength() {
         assert_eq!(w.bonds.state[0].broken, breaks, "pull {pull}");
     }
 }
+
+/// The broad phase sizes its cells for the small disks and searches the few large ones (rail
+/// disks among ballast) separately: its candidate list must be exactly the brute-force set of
+/// pairs of different bodies closer than the skin, for a mixture of 4 mm disks, clumps of
+/// them, 20 mm and 75 mm disks scattered over a long strip.
+#[test]
+fn broad_phase_with_large_disks_finds_every_close_pair() {
+    let mut w = DemWorld::new();
+    let m = w.add_material(Material::ballast()).unwrap();
+    let mut s = 11u64;
+    let mut rnd = || dem::verify::splitmix(&mut s);
+    for k in 0..3000 {
+        let c = [rnd() * 6.0 - 3.0, rnd() * 0.5];
+        if k % 10 == 0 {
+            let d = [(c, 0.004), ([c[0] + 0.005, c[1]], 0.004)];
+            w.add_clump(&d, m, 1.0, Motion::free()).unwrap();
+        } else {
+            w.add_disk(c, 0.004, m, 1.0, Motion::free()).unwrap();
+        }
+    }
+    for k in 0..40 {
+        let r = if k % 3 == 0 { 0.02 } else { 0.075 };
+        let c = [-3.0 + 0.15 * k as f64, 0.25 + 0.2 * (rnd() - 0.5)];
+        w.add_disk(c, r, m, 1.0, Motion::free()).unwrap();
+    }
+    let skin = 0.0004;
+    let p = StepParams {
+        dt: 1e-7,
+        skin,
+        ..StepParams::default()
+    };
+    let mut pipe = DemPipeline::new();
+    pipe.step(&p, &mut w).unwrap();
+    let d = &w.disks;
+    let mut brute = Vec::new();
+    for i in 0..d.len() {
+        for j in i + 1..d.len() {
+            let (a, b) = (d.pos[i], d.pos[j]);
+            let r = d.radius[i] + d.radius[j] + skin;
+            if d.body[i] != d.body[j] && (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) < r * r {
+                brute.push((i as u32, j as u32));
+            }
+        }
+    }
+    let found: Vec<(u32, u32)> = w.contacts.disk.iter().map(|c| (c.i, c.j)).collect();
+    assert!(brute
+        .iter()
+        .any(|&(i, j)| d.radius[i as usize] > 0.01 || d.radius[j as usize] > 0.01));
+    assert_eq!(found, brute);
+}
