@@ -733,8 +733,12 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
         } => FitSpace {
             x0: vec![freq_hz.ln(), damping_ratio.ln()],
             step: vec![0.05, 0.4],
-            lo: vec![10f64.ln(), 0.005f64.ln()],
-            hi: vec![5000f64.ln(), 1f64.ln()],
+            // A resonance has a peak: damping ratios of 1/sqrt(2) and above only low-pass, and
+            // a "resonance" below 50 Hz sits in the band of the track's own response (axle
+            // passages, the P2 resonance), where a track mechanism explains it as well; such
+            // fits stood in for wheel flats and dipped joints before the bounds.
+            lo: vec![SENSOR_RESONANCE_MIN_HZ.ln(), 0.005f64.ln()],
+            hi: vec![5000f64.ln(), 0.5f64.ln()],
             max_evals: 60,
             build: Box::new(move |x| Mechanism::SensorResonance {
                 sensor: sensor.clone(),
@@ -746,6 +750,9 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
         Mechanism::RailEndConstraint { .. } => return None,
     })
 }
+
+/// Lowest natural frequency a `sensor_resonance` is fitted with (Hz).
+const SENSOR_RESONANCE_MIN_HZ: f64 = 50.0;
 
 fn power_at(x: &[f64], fs: f64, f: f64) -> f64 {
     let (mut re, mut im) = (0.0, 0.0);
@@ -1072,7 +1079,13 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             continue;
         }
         let top = SensorsFile::passband(s) * 1.2;
-        let f = ratio_peak(ctx, pred, c, 20.0, top.min(0.45 * s.sampling_rate_hz));
+        let f = ratio_peak(
+            ctx,
+            pred,
+            c,
+            SENSOR_RESONANCE_MIN_HZ,
+            top.min(0.45 * s.sampling_rate_hz),
+        );
         if f > 0.0 {
             out.push(Candidate {
                 mech: Mechanism::SensorResonance {

@@ -3,9 +3,10 @@
 //! tolerances (`../shared/reference/targets.md`).
 //!
 //! What each value is computed from (all peaks over t >= the load start t0):
-//! - rail moments: the raw `rail_m.<k>` history of every rail bond (Fig. 17 is a simulation
-//!   output, not a field sensor), largest positive (sagging) and largest negative (hogging,
-//!   reported as a magnitude);
+//! - rail moments: the raw `rail_m.<k>` history of every rail bond over the ballast bed
+//!   (between its end walls; Fig. 17 is a simulation output, not a field sensor), largest
+//!   positive (sagging) and largest negative (hogging, reported as a magnitude); the maxima of
+//!   the whole rail, over the springs beyond the bed too, are given in the cases' sources;
 //! - sleeper displacement: the `sleeper_disp` recording (relative to the subgrade surface,
 //!   downward positive, 1000 Hz, anti-alias low-pass 400 Hz), largest value;
 //! - sleeper acceleration: `sleeper_acc` (the paper's 500 Hz low-pass, 5000 Hz), largest |a|;
@@ -55,34 +56,46 @@ pub fn cases(run: &Run, rec: &Recordings) -> Result<Report, PostError> {
     let missing = |e: &PostError| format!("NOT COMPUTED: {e}");
     let (pos, neg) = match moment_envelope(run) {
         Ok(env) => {
-            let (xp, mp) =
-                env.iter()
-                    .map(|e| (e.0, e.1))
-                    .fold(
-                        (f64::NAN, f64::NEG_INFINITY),
-                        |a, b| if b.1 > a.1 { b } else { a },
-                    );
-            let (xn, mn) =
-                env.iter()
-                    .map(|e| (e.0, e.2))
-                    .fold(
-                        (f64::NAN, f64::INFINITY),
-                        |a, b| if b.1 < a.1 { b } else { a },
-                    );
+            // Fig. 17's maxima are "beneath the wheelsets" and "between the wheelsets" of the
+            // modelled track: the bonds over the ballast bed (between its end walls). Beyond
+            // the bed the rail rests on stand-in springs (docs/physics.md), and a wheel near
+            // the rail's free end or a change of support there bends it in ways the paper's
+            // figure does not describe; those maxima are given in the source.
+            let [b0, b1] = run.meta.bed_x;
+            let over_bed = |e: &&(f64, f64, f64)| e.0 >= b0 && e.0 <= b1;
+            let most = |it: &mut dyn Iterator<Item = (f64, f64)>, sign: f64| {
+                it.fold((f64::NAN, f64::NEG_INFINITY), |a, b| {
+                    if sign * b.1 > a.1 {
+                        (b.0, sign * b.1)
+                    } else {
+                        a
+                    }
+                })
+            };
+            let (xp, mp) = most(&mut env.iter().filter(over_bed).map(|e| (e.0, e.1)), 1.0);
+            let (xn, mn) = most(&mut env.iter().filter(over_bed).map(|e| (e.0, e.2)), -1.0);
+            let (xpa, mpa) = most(&mut env.iter().map(|e| (e.0, e.1)), 1.0);
+            let (xna, mna) = most(&mut env.iter().map(|e| (e.0, e.2)), -1.0);
             (
                 (
                     mp,
                     format!(
-                        "ours: max of the raw rail_m.<k> histories after the load start, at paper \
-                         x = {:.2} m",
-                        run.paper_x(xp)
+                        "ours: max of the raw rail_m.<k> histories after the load start over the \
+                         ballast bed, at paper x = {:.2} m (whole rail, springs beyond the bed \
+                         included: {:.0} N m at paper x = {:.2} m)",
+                        run.paper_x(xp),
+                        mpa,
+                        run.paper_x(xpa)
                     ),
                 ),
                 (
-                    -mn,
+                    mn,
                     format!(
-                        "ours: magnitude of the min of rail_m.<k>, at paper x = {:.2} m",
-                        run.paper_x(xn)
+                        "ours: magnitude of the min of rail_m.<k> over the ballast bed, at paper \
+                         x = {:.2} m (whole rail: {:.0} N m at paper x = {:.2} m)",
+                        run.paper_x(xn),
+                        mna,
+                        run.paper_x(xna)
                     ),
                 ),
             )

@@ -11,7 +11,7 @@ use track::meta::{SensorNames, SurfaceLine, Thickness, TrackMeta};
 const RATE: f64 = 20_000.0; // history rate, Hz
 const DURATION: f64 = 0.4;
 const T0: f64 = 0.05; // load start
-const RAIL_N: usize = 9;
+const RAIL_N: usize = 65;
 const LINE_N: usize = 105;
 
 fn meta() -> TrackMeta {
@@ -64,13 +64,17 @@ fn line_peak(k: usize) -> f64 {
     40e3 + 1e3 * (k % 7) as f64
 }
 
-/// Rail moment of bond k: amplitude 1000 (k + 1) N m about +200 N m after the load start,
-/// a 1e6 N m spike before it (must be left out of the envelope).
+/// Rail moment of bond k: amplitude 1000 (k mod 8 + 1) N m about +200 N m after the load
+/// start, a 1e6 N m spike before it (must be left out of the envelope). Bonds 56..63 are over
+/// the bed (x >= 0); bond 3, beyond the bed, swings 20 kN m (left out of the cases, named in
+/// their sources).
 fn moment(k: usize, t: f64) -> f64 {
     if t < T0 - 1e-3 {
         1e6
+    } else if k == 3 {
+        20_000.0 * sin(5.0, t) + 200.0
     } else {
-        1000.0 * (k + 1) as f64 * sin(5.0, t) + 200.0
+        1000.0 * (k % 8 + 1) as f64 * sin(5.0, t) + 200.0
     }
 }
 
@@ -245,9 +249,15 @@ fn check_gives_the_known_values() {
     let r = track::check::check(&dir).unwrap();
     let v = |n: &str| r.case(n).unwrap_or_else(|| panic!("case {n}")).value;
     assert_eq!(r.cases.len(), 9);
-    // envelope: bond 7 (amplitude 8000 about +200), the 1e6 spike before t0 left out
+    // envelope over the bed: bond 63 (amplitude 8000 about +200), the 1e6 spike before t0
+    // left out, bond 3's 20 kN m beyond the bed named in the source only
     assert!((v("rail_moment_max_positive") - 8200.0).abs() < 1.0);
     assert!((v("rail_moment_max_negative") - 7800.0).abs() < 1.0);
+    let src = &r.case("rail_moment_max_positive").unwrap().source;
+    assert!(
+        src.contains("whole rail") && src.contains("20200 N m"),
+        "{src}"
+    );
     assert!((v("sleeper_displacement_max") - 0.7e-3).abs() < 0.7e-5);
     assert!((v("sleeper_acceleration_max") - 2.0).abs() < 0.06);
     assert!((v("rail_acceleration_max") - 50.0).abs() < 0.5);
