@@ -319,6 +319,14 @@ impl<'a> Context<'a> {
     }
 
     /// Predictions for a mechanism (a fresh forward run unless only a sensor changes).
+    /// The prediction with the mechanism run at the REFERENCE resolution (no correction: the
+    /// baseline's correction brings RUN runs to this level).
+    pub fn predict_reference(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
+        let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, &REFERENCE)?;
+        let dense = dense_chains(&sim, self.rec, mech)?;
+        Ok(self.predict_dense(&dense))
+    }
+
     pub fn predict(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
         let dense = match mech {
             Mechanism::None => return Ok(self.base_pred.clone()),
@@ -750,6 +758,13 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
         Mechanism::RailEndConstraint { .. } => return None,
     })
 }
+
+/// Fitted hypotheses re-evaluated at the REFERENCE resolution before the verdict.
+const REFINE_TOP: usize = 3;
+
+/// Contact points of a wheel flat tried over one circumference before its local fit (the
+/// grid step, 0.16 m for a 1.25 m wheel, is within the local fit's +-0.15 m).
+const WHEEL_FLAT_SCAN: usize = 24;
 
 /// Lowest natural frequency a `sensor_resonance` is fitted with (Hz).
 const SENSOR_RESONANCE_MIN_HZ: f64 = 50.0;
@@ -1413,6 +1428,43 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
             hyps.push(h);
         }
     }
+    // Refinement: the fits ran at RUN resolution with the baseline's correction, which does
+    // not hold a mechanism's own discretisation error (a wheel flat's impacts, a stiffer pad's
+    // higher modes). The best REFINE_TOP fitted hypotheses with forward runs are evaluated
+    // once more at the REFERENCE resolution, the level the baseline and the sensor-resonance
+    // hypotheses are at already, and ranked on those misfits.
+    let mut order: Vec<usize> = (0..hyps.len())
+        .filter(|&i| {
+            hyps[i].information_criterion.is_finite()
+                && !matches!(hyps[i].mech, Mechanism::SensorResonance { .. })
+        })
+        .collect();
+    order.sort_by(|&a, &b| {
+        hyps[a]
+            .information_criterion
+            .total_cmp(&hyps[b].information_criterion)
+    });
+    order.truncate(REFINE_TOP);
+    let refined: Vec<Result<(usize, f64, f64)>> = order
+        .par_iter()
+        .map(|&i| {
+            let p = ctx.predict_reference(&hyps[i].mech)?;
+            Ok((i, ctx.misfit(&p).0, ctx.misfit_weighted(&p)))
+        })
+        .collect();
+    for r in refined {
+        let (i, m, mw) = r?;
+        if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+            eprintln!(
+                "refined {:?}: misfit {:.4} -> {m:.4}",
+                hyps[i].mech, hyps[i].misfit_after
+            );
+        }
+        hyps[i].misfit_after = m;
+        hyps[i].information_criterion = ic(mw, hyps[i].mech.n_params());
+        hyps[i].evaluations += 1;
+        runs += 1;
+    }
     let mut verdict = (Mechanism::None, m0, none_ic);
     for h in &hyps {
         if h.information_criterion.is_finite() && h.information_criterion < verdict.2 {
@@ -1432,7 +1484,10 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
         };
         ka.total_cmp(&kb)
     });
-    let explained_pred = ctx.predict(&verdict.0)?;
+    let explained_pred = match verdict.0 {
+        Mechanism::None | Mechanism::SensorResonance { .. } => ctx.predict(&verdict.0)?,
+        _ => ctx.predict_reference(&verdict.0)?,
+    };
     Ok(Diagnosis {
         verdict: Verdict {
             mechanism: verdict.0.name().into(),
@@ -1490,6 +1545,57 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
     if let Mechanism::HangingSleeper { sleeper, gap_m } = *m0 {
         return fit_gap(ctx, sleeper, gap_m, &eval);
     }
+    let mut scanned = 0;
+    let mut m0 = m0.clone();
+    if let Mechanism::WheelFlat {
+        wheel,
+        length_m,
+        first_contact_m,
+    } = m0
+    {
+        // The impacts repeat every circumference, and the residual peak the probe was placed
+        // on need not be this wheel's impact (noise, gain errors, another wheel's passage):
+        // the local fit cannot move the contact point by more than +-0.15 m. Scan it over one
+        // circumference at the probe's length first, then fit from the best point.
+        let circ = 2.0 * PI * ctx.sc.vehicle.wheel_radius;
+        let len0 = fit_space(&m0, alpha).map_or(length_m, |f| f.x0[0] * 1e-3);
+        let grid: Vec<f64> = (0..WHEEL_FLAT_SCAN)
+            .map(|k| {
+                let fc = first_contact_m - circ * k as f64 / WHEEL_FLAT_SCAN as f64;
+                if fc < 0.0 {
+                    fc + circ
+                } else {
+                    fc
+                }
+            })
+            .collect();
+        let vals: Vec<f64> = grid
+            .par_iter()
+            .map(|&fc| {
+                eval(&Mechanism::WheelFlat {
+                    wheel,
+                    length_m: len0,
+                    first_contact_m: fc,
+                })
+                .1
+            })
+            .collect();
+        let b = (0..vals.len())
+            .min_by(|&i, &j| vals[i].total_cmp(&vals[j]))
+            .unwrap_or(0);
+        if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+            for (g, v) in grid.iter().zip(&vals) {
+                eprintln!("wheel flat scan: wheel {wheel} length {len0:.4} contact {g:.3}: {v:.4}");
+            }
+        }
+        scanned = vals.len();
+        m0 = Mechanism::WheelFlat {
+            wheel,
+            length_m,
+            first_contact_m: grid[b],
+        };
+    }
+    let m0 = &m0;
     let Some(mut fs) = fit_space(m0, alpha) else {
         let (m, mw) = eval(m0);
         return Ok((m0.clone(), m, mw, 1));
@@ -1517,7 +1623,7 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
         .find(|(p, _)| *p == x)
         .map(|s| s.1)
         .unwrap_or(f64::NAN);
-    Ok(((fs.build)(&x), m, v, n))
+    Ok(((fs.build)(&x), m, v, n + scanned))
 }
 
 /// The gap of a hanging sleeper in three stages. The sleeper's impacts on the ballast move in

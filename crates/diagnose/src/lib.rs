@@ -12,6 +12,7 @@
 
 pub mod analysis;
 pub mod case;
+pub mod confirm;
 pub mod forward;
 pub mod mechanism;
 pub mod nm;

@@ -163,7 +163,7 @@ fn blind_quick_subset() {
 }
 
 #[test]
-fn confirm_coupled_is_a_clear_error_not_a_panic() {
+fn confirm_with_an_unknown_model_is_a_clear_error_not_a_panic() {
     let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/diagnose/paper-site.toml");
     let d = tmp("confirm");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_diagnose"))
@@ -173,13 +173,14 @@ fn confirm_coupled_is_a_clear_error_not_a_panic() {
         .arg(&d)
         .arg("--out")
         .arg(d.join("out"))
-        .args(["--confirm", "coupled"])
+        .args(["--confirm", "flac"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("--confirm") && err.contains("coupled") && !err.contains("panicked"),
+        err.contains("--confirm") && err.contains("flac") && err.contains("coupled"),
         "{err}"
     );
+    assert!(!err.contains("panicked"), "{err}");
 }

@@ -44,7 +44,10 @@ enum Cmd {
         recording: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        /// Rerun the verdict in another model: only `coupled` is planned.
+        /// Rerun the verdict in another model: `coupled` runs the quick track of the coupled
+        /// DEM/FDM model (scenarios/quick-track.toml) with and without the mechanism and writes
+        /// OUT/confirm.json (needs the `track`, `fdm-server` and `dem-server` binaries beside
+        /// this one, or in $BIN).
         #[arg(long)]
         confirm: Option<String>,
     },
@@ -127,16 +130,16 @@ fn real_main() -> Result<()> {
             out,
             confirm,
         } => {
-            if let Some(c) = confirm {
-                // a clear error (exit code 2, bad flag), not a panic, until the coupled quick
-                // track can rerun a verdict
-                let allowed = if c == "coupled" {
-                    "not available yet: rerunning a verdict in the coupled DEM/FDM model at the \
-                     quick-track size is not wired into diagnose; run without --confirm"
-                } else {
-                    "only `coupled` is planned (not available yet); run without --confirm"
-                };
-                return Err(diagnose::DiagError::invalid("--confirm", &c, allowed).into());
+            if let Some(c) = &confirm {
+                if c != "coupled" {
+                    return Err(diagnose::DiagError::invalid(
+                        "--confirm",
+                        c,
+                        "the only other model is `coupled` (the quick track of the coupled \
+                         DEM/FDM model)",
+                    )
+                    .into());
+                }
             }
             let sc = Scenario::from_file(&scenario)?;
             let rec = Recording::read(&recording)
@@ -153,6 +156,15 @@ fn real_main() -> Result<()> {
                 d.forward_runs,
                 t0.elapsed().as_secs_f64()
             );
+            if confirm.is_some() {
+                let c = confirm_coupled(&rec, &d, &out)?;
+                println!(
+                    "confirm coupled: {} ({}); {}",
+                    c.result,
+                    c.reason,
+                    out.join("confirm.json").display()
+                );
+            }
         }
         Cmd::Verify {
             out,
@@ -191,4 +203,232 @@ fn real_main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The repository root: the working directory when it holds the scripts, else the source tree
+/// this binary was built from.
+fn root() -> PathBuf {
+    if std::path::Path::new("scripts/run-coupled.sh").exists() {
+        return PathBuf::from(".");
+    }
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The `track` executable: $BIN/track, or beside this executable.
+fn track_exe() -> Result<PathBuf> {
+    let dir = match std::env::var_os("BIN") {
+        Some(b) => PathBuf::from(b),
+        None => std::env::current_exe()?
+            .parent()
+            .map(PathBuf::from)
+            .unwrap_or_default(),
+    };
+    for n in ["track", "fdm-server", "dem-server"] {
+        if !dir.join(n).exists() {
+            bail!(
+                "--confirm coupled needs the {n} executable in {} (build them with `cargo build \
+                 --release -p track -p fdm-server -p dem-server`, or set BIN)",
+                dir.display()
+            );
+        }
+    }
+    Ok(dir.join("track"))
+}
+
+/// `track build` or `track run` of one quick-track scenario; a run whose cases fail the
+/// paper's tolerances (exit 1) still made its recordings.
+fn track(
+    exe: &std::path::Path,
+    cmd: &str,
+    scen: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<()> {
+    let st = std::process::Command::new(exe)
+        .arg(cmd)
+        .arg(scen)
+        .arg("--out")
+        .arg(out)
+        .status()
+        .with_context(|| format!("starting {}", exe.display()))?;
+    let made = cmd == "build" || out.join("recording.csv").exists();
+    if !(st.success() || (st.code() == Some(1) && made)) {
+        bail!("track {cmd} {} failed ({st})", scen.display());
+    }
+    Ok(())
+}
+
+/// `--confirm coupled`: the verdict rerun in the coupled quick track (diagnose::confirm).
+fn confirm_coupled(
+    site: &Recording,
+    d: &diagnose::analysis::Diagnosis,
+    out: &std::path::Path,
+) -> Result<diagnose::confirm::Confirmation> {
+    use diagnose::confirm::{
+        compare, plan, quick_middle, quick_scenario, Confirmation, Edit, Mapping,
+    };
+    let mech = d
+        .hypotheses
+        .iter()
+        .find(|h| h.mechanism == d.verdict.mechanism && h.params == d.verdict.params)
+        .map(|h| h.mech.clone())
+        .unwrap_or(Mechanism::None);
+    let dir = out.join("confirm");
+    std::fs::create_dir_all(&dir)?;
+    let write = |c: &Confirmation| -> Result<()> {
+        std::fs::write(out.join("confirm.json"), serde_json::to_string_pretty(c)?)?;
+        Ok(())
+    };
+    let not_applicable = |reason: String| Confirmation {
+        result: "not applicable".into(),
+        reason,
+        mechanism: mech.name().into(),
+        quick_track_edit: "none".into(),
+        quantities: Vec::new(),
+    };
+    if let Edit::NotApplicable(r) = plan(&mech, &dummy_map()) {
+        let c = not_applicable(r);
+        write(&c)?;
+        return Ok(c);
+    }
+    let exe = track_exe()?;
+    let scen_dir = root().join("scenarios");
+    let quick_path = scen_dir.join("quick-track.toml");
+    let quick = std::fs::read_to_string(&quick_path)
+        .with_context(|| format!("reading {}", quick_path.display()))?;
+    let qt: toml::Table = quick
+        .parse()
+        .with_context(|| quick_path.display().to_string())?;
+    let load = qt
+        .get("track")
+        .and_then(|t| t.get("load"))
+        .context("quick-track.toml: [track.load] missing")?;
+    let num = |k: &str| {
+        load.get(k)
+            .and_then(|v| v.as_float())
+            .with_context(|| format!("quick-track.toml: track.load.{k}"))
+    };
+    let vtdm_rel = load
+        .get("vtdm")
+        .and_then(|v| v.as_str())
+        .context("quick-track.toml: track.load.vtdm")?;
+    let vtdm_path = scen_dir.join(vtdm_rel);
+    let vsc = Scenario::from_file(&vtdm_path)?;
+    let ws = diagnose::case::wheel_start(&vsc);
+    let length = vsc
+        .build()
+        .map(|m| m.0.length)
+        .unwrap_or(vsc.track.sleeper_count as f64 * vsc.track.sleeper_spacing);
+    // the baseline first: its build gives the middle sleeper and the rail's first disk
+    let base_dir = dir.join("base");
+    let base_scen = dir.join("base.toml");
+    std::fs::write(
+        &base_scen,
+        quick_scenario(
+            &quick,
+            &scen_dir,
+            &Edit::Fastener(1.0),
+            &vtdm_path,
+            "confirm-base",
+        )?,
+    )?;
+    track(&exe, "build", &base_scen, &base_dir)?;
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(base_dir.join("track-meta.json"))?)?;
+    let f = |k: &str| {
+        meta[k]
+            .as_f64()
+            .with_context(|| format!("track-meta.json: {k}"))
+    };
+    let mid = meta["middle_sleeper"]
+        .as_u64()
+        .context("track-meta.json: middle_sleeper")? as usize;
+    let mid_x = meta["sleeper_x"][mid]
+        .as_f64()
+        .context("track-meta.json: sleeper_x")?;
+    let (rail_x0, speed, t0) = (f("rail_x0")?, f("speed")?, f("load_start_time")?);
+    let vtdm_start = num("vtdm_start")?;
+    let map = Mapping {
+        site_centre: diagnose::confirm::site_of(site),
+        quick_middle: quick_middle(mid_x, rail_x0, vtdm_start, speed, ws[0]),
+        quick_middle_rear: quick_middle(mid_x, rail_x0, vtdm_start, speed, ws[2]),
+        circumference: 2.0 * std::f64::consts::PI * vsc.vehicle.wheel_radius,
+        length,
+        wheel_start: ws,
+    };
+    let edit = plan(&mech, &map);
+    let mut vexp = vsc.clone();
+    if let Edit::Load { defect, .. } = &edit {
+        vexp.defects.push(defect.clone());
+    }
+    let vexp_path = dir.join("vtdm-explained.toml");
+    std::fs::write(
+        &vexp_path,
+        toml::to_string(&vexp).context("writing the vehicle-track scenario")?,
+    )?;
+    // the baseline carries the same wheels as the explained run
+    std::fs::write(
+        &base_scen,
+        quick_scenario(
+            &quick,
+            &scen_dir,
+            &with_no_change(&edit),
+            &vtdm_path,
+            "confirm-base",
+        )?,
+    )?;
+    let exp_scen = dir.join("explained.toml");
+    std::fs::write(
+        &exp_scen,
+        quick_scenario(&quick, &scen_dir, &edit, &vexp_path, "confirm-explained")?,
+    )?;
+    let exp_dir = dir.join("explained");
+    eprintln!(
+        "confirm coupled: quick track without the mechanism ({})",
+        base_dir.display()
+    );
+    track(&exe, "run", &base_scen, &base_dir)?;
+    eprintln!(
+        "confirm coupled: quick track with {} ({})",
+        mech.name(),
+        exp_dir.display()
+    );
+    track(&exe, "run", &exp_scen, &exp_dir)?;
+    let cb = Recording::read(&base_dir)?;
+    let ce = Recording::read(&exp_dir)?;
+    let c = compare(
+        &mech,
+        &format!("{edit:?}"),
+        site,
+        &d.base_pred,
+        &d.explained_pred,
+        &cb,
+        &ce,
+        t0,
+    )?;
+    write(&c)?;
+    Ok(c)
+}
+
+/// A mapping for deciding applicability only (positions do not matter for that).
+fn dummy_map() -> diagnose::confirm::Mapping {
+    diagnose::confirm::Mapping {
+        site_centre: 0.0,
+        quick_middle: 0.0,
+        quick_middle_rear: 0.0,
+        circumference: 1.0,
+        length: 1.0,
+        wheel_start: [0.0; 4],
+    }
+}
+
+/// The baseline's edit for an explained edit: the same wheels, nothing else changed.
+fn with_no_change(e: &diagnose::confirm::Edit) -> diagnose::confirm::Edit {
+    use diagnose::confirm::Edit;
+    match e {
+        Edit::Load { defect, wheels } => Edit::Load {
+            defect: defect.clone(),
+            wheels: *wheels,
+        },
+        _ => Edit::Fastener(1.0),
+    }
 }
