@@ -76,13 +76,27 @@ pub fn connect(
         per(t.solver),
         per(t.wire)
     );
+    let frozen = &side.pipe.frozen;
+    if !frozen.is_empty() {
+        eprintln!(
+            "dem: warning: {} bodies left the model below y = {} m and were held there \
+             (bodies {:?}{})",
+            frozen.len(),
+            side.params.freeze_below.unwrap_or(f64::NAN),
+            &frozen[..frozen.len().min(20)],
+            if frozen.len() > 20 { ", ..." } else { "" }
+        );
+    }
     std::fs::write(
         out.join("dem_timings.txt"),
         format!(
-            "steps {}\nsolver_s {:.6}\nwire_s {:.6}\n",
+            "steps {}\nsolver_s {:.6}\nwire_s {:.6}\nrebuilds {}\nfrozen_bodies {}\n{}",
             t.steps,
             t.solver.as_secs_f64(),
-            t.wire.as_secs_f64()
+            t.wire.as_secs_f64(),
+            side.pipe.timers.rebuilds,
+            frozen.len(),
+            side.pipe.timers.report()
         ),
     )
     .ok();

@@ -106,6 +106,7 @@ pub fn bench_world(bed: &Bed) -> Result<(DemWorld, StepParams), DemError> {
         coulomb_on_total: true,
         min_chunk: 1024,
         keep_contact_forces: false,
+        freeze_below: None,
     };
     Ok((w, params))
 }

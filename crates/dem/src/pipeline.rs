@@ -115,6 +115,11 @@ pub struct StepParams {
     /// force chains). The peer benchmark turns it off (LAMMPS keeps no per-pair forces
     /// either); the forces then stay zero.
     pub keep_contact_forces: bool,
+    /// Bodies whose centre falls below this y (m) have left the model (a stone through a gap
+    /// in the walls, falling freely for ever): they are held where they are, velocity zero,
+    /// and listed in [`DemPipeline::frozen`]. None: no such check. Without it one falling
+    /// stone triggers a neighbour-list rebuild every few steps.
+    pub freeze_below: Option<f64>,
 }
 
 impl Default for StepParams {
@@ -127,6 +132,7 @@ impl Default for StepParams {
             coulomb_on_total: false,
             min_chunk: 2048,
             keep_contact_forces: true,
+            freeze_below: None,
         }
     }
 }
@@ -136,6 +142,10 @@ impl Default for StepParams {
 pub struct DemPipeline {
     /// Stage timers.
     pub timers: Timers,
+    /// Bodies held by `StepParams::freeze_below` in this process, in the order they were
+    /// (not part of a checkpoint: the held state is in the world's motions).
+    #[serde(skip)]
+    pub frozen: Vec<u32>,
     /// Moving loads applied in the loads stage.
     pub moving_loads: Vec<MovingLoad>,
     ref_disk: Vec<[f64; 2]>,
@@ -181,6 +191,26 @@ impl DemPipeline {
     /// Advances the world by one step of `params.dt`.
     pub fn step(&mut self, params: &StepParams, world: &mut DemWorld) -> Result<(), DemError> {
         let mut t0 = Instant::now();
+        if let Some(y) = params.freeze_below {
+            let n_before = self.frozen.len();
+            let b = &mut world.bodies;
+            for k in 0..b.pos.len() {
+                if b.pos[k][1] < y && b.motion[k].fix != [true; 3] {
+                    b.motion[k] = crate::world::Motion {
+                        fix: [true; 3],
+                        velocity: [0.0; 2],
+                        omega: 0.0,
+                    };
+                    b.vel[k] = [0.0; 2];
+                    b.omega[k] = 0.0;
+                    self.frozen.push(k as u32);
+                }
+            }
+            if self.frozen.len() > n_before {
+                // the per-body "free" flags are refreshed by the rebuild
+                world.dirty = true;
+            }
+        }
         // broad_phase
         let need = world.dirty
             || self.ref_disk.len() != world.disks.len()

@@ -59,6 +59,10 @@ pub struct RunSection {
     /// Steps between snapshots (0 = none).
     #[serde(default)]
     pub snapshot_every: u64,
+    /// Bodies whose centre falls below this y (m) are held there (they left the model through
+    /// a gap; `StepParams::freeze_below`).
+    #[serde(default)]
+    pub freeze_below: Option<f64>,
 }
 
 /// `[[materials]]`.
@@ -758,6 +762,7 @@ impl Scenario {
             gravity: r.gravity,
             local_damping: r.local_damping,
             skin: r.skin,
+            freeze_below: r.freeze_below,
             ..StepParams::default()
         };
         crate::check_dt(&w, r.dt, r.skin)?;

@@ -183,3 +183,59 @@ fn external_wall_reports_contact_point_and_force() {
     let (f0, f1) = ((1.0 - s) * force[1], s * force[1]);
     assert!((f0 + f1 - force[1]).abs() < 1e-12 * weight);
 }
+
+/// `freeze_below`: a disk that falls past the line is held where it crossed it (velocity
+/// zero, listed as frozen); a disk resting on a wall above the line is not touched.
+#[test]
+fn bodies_below_the_freeze_line_are_held() {
+    let mut w = DemWorld::new();
+    let m = w.add_material(Material::ballast()).unwrap();
+    let falling = w
+        .add_disk([0.0, 0.05], 0.004, m, 1.0, Motion::free())
+        .unwrap();
+    let resting = w
+        .add_disk([0.5, 0.104], 0.004, m, 1.0, Motion::free())
+        .unwrap();
+    w.add_wall(
+        [0.4, 0.1],
+        [0.6, 0.1],
+        3e8,
+        3e8,
+        0.7,
+        [0.3, 0.3],
+        WallMotion::Fixed,
+    )
+    .unwrap();
+    let p = StepParams {
+        dt: 1e-5,
+        freeze_below: Some(0.0),
+        ..StepParams::default()
+    };
+    let mut pipe = DemPipeline::new();
+    for _ in 0..20_000 {
+        pipe.step(&p, &mut w).unwrap();
+    }
+    // free fall from 0.05 m takes 0.101 s: held within one step's fall of the line
+    let y = w.bodies.pos[falling.0 as usize][1];
+    let v = w.bodies.vel[falling.0 as usize];
+    assert!(y < 0.0 && y > -2e-5, "{y}");
+    assert_eq!(v, [0.0, 0.0]);
+    assert_eq!(pipe.frozen, vec![falling.0]);
+    // the resting disk sits on its wall, free
+    assert!((w.bodies.pos[resting.0 as usize][1] - 0.104).abs() < 1e-5);
+    assert_eq!(w.bodies.motion[resting.0 as usize].fix, [false; 3]);
+    // without the line the same disk falls on
+    let mut w2 = DemWorld::new();
+    let m = w2.add_material(Material::ballast()).unwrap();
+    w2.add_disk([0.0, 0.05], 0.004, m, 1.0, Motion::free())
+        .unwrap();
+    let p2 = StepParams {
+        freeze_below: None,
+        ..p
+    };
+    let mut pipe2 = DemPipeline::new();
+    for _ in 0..20_000 {
+        pipe2.step(&p2, &mut w2).unwrap();
+    }
+    assert!(w2.bodies.pos[0][1] < -0.1 && pipe2.frozen.is_empty());
+}

@@ -126,6 +126,12 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> BuildError + '_ {
 
 /// The packed bed: `track.bed.bed_file` when given, else `OUT/bed.json` when present and of
 /// this track's size, else packed now (and saved there).
+/// Depth below the subgrade surface (m) past which a DEM body has left the model
+/// (`[dem.run] freeze_below`): the paper track's auto-step run lost 12 stones at the left end
+/// wall, falling at 7 m/s 2.4 m under the surface, each step's displacement forcing a
+/// neighbour-list rebuild every few steps.
+pub const FREEZE_DEPTH: f64 = 0.3;
+
 pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, String), BuildError> {
     let t = &sc.track;
     let len = sc.bed_length();
@@ -518,6 +524,9 @@ fn dem_part(
             ("gravity", p2([0.0, -9.81])),
             ("local_damping", f(0.0)),
             ("skin", f((0.05 * t.bed.disk_radius).max(2e-4))),
+            // a stone below the subgrade surface (y = 0) by more than its largest size has
+            // left the model through a gap at the walls: held, not left to fall for ever
+            ("freeze_below", f(-FREEZE_DEPTH)),
             ("output_dir", s(&out.display().to_string())),
         ]),
     );

@@ -278,6 +278,38 @@ pub fn read_pvd(path: &Path) -> Result<Vec<(f64, PathBuf)>, PostError> {
     Ok(out)
 }
 
+/// A snapshot series with its `--resume` continuations: `<base>.pvd`, then every
+/// `<base>_resume<n>.pvd` in the order of n; a continuation replaces the entries of the earlier
+/// series from its first time on (a resumed run rewrites what followed its checkpoint).
+pub fn read_series(out: &Path, base: &str) -> Result<Vec<(f64, PathBuf)>, PostError> {
+    let mut all = read_pvd(&require(out, &format!("{base}.pvd"))?)?;
+    let mut more: Vec<(u64, PathBuf)> = std::fs::read_dir(out)
+        .map_err(|source| PostError::Io {
+            path: out.display().to_string(),
+            source,
+        })?
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().to_string();
+            let n = name
+                .strip_prefix(&format!("{base}_resume"))?
+                .strip_suffix(".pvd")?
+                .parse()
+                .ok()?;
+            Some((n, e.path()))
+        })
+        .collect();
+    more.sort();
+    for (_, p) in more {
+        let next = read_pvd(&p)?;
+        let t0 = next[0].0;
+        all.retain(|e| e.0 < t0 - 1e-12);
+        all.extend(next);
+    }
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(all)
+}
+
 /// Index of the entry whose time is nearest to `t`.
 pub fn nearest(series: &[(f64, PathBuf)], t: f64) -> usize {
     let mut best = 0;
@@ -544,8 +576,8 @@ pub fn field_figures(
     failed: &mut Vec<String>,
 ) -> Result<Vec<PathBuf>, PostError> {
     register_font();
-    let fdm = read_pvd(&require(out, "fdm.pvd")?)?;
-    let dem = read_pvd(&require(out, "dem.pvd")?)?;
+    let fdm = read_series(out, "fdm")?;
+    let dem = read_series(out, "dem")?;
     let base = load_snapshot(&fdm, &dem, meta.load_start_time)?;
     let xs = wheel_positions(meta);
     let mut snaps = Vec::new();
@@ -599,7 +631,7 @@ fn fig25(
     snaps: &[Snapshot],
     view: &View,
 ) -> Result<PathBuf, PostError> {
-    let contacts = read_pvd(&require(out, "dem_contacts.pvd")?)?;
+    let contacts = read_series(out, "dem_contacts")?;
     let mut chains = Vec::new();
     for s in snaps {
         let c = &contacts[nearest(&contacts, s.time)];

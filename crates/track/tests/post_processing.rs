@@ -488,3 +488,46 @@ fn vtu_reader_reads_what_record_writes() {
     assert!(track::figures::read_vtu(&p).is_err());
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// The snapshot series of a resumed run: `dem.pvd`, then `dem_resume<n>.pvd` in the order of
+/// n, each continuation replacing what the earlier series had from its first time on.
+#[test]
+fn snapshot_series_follow_their_resumed_continuations() {
+    let dir = tmp("series");
+    std::fs::create_dir_all(&dir).unwrap();
+    let pvd = |name: &str, entries: &[(f64, &str)]| {
+        let mut s =
+            String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\">\n<Collection>\n");
+        for (t, f) in entries {
+            s.push_str(&format!("<DataSet timestep=\"{t}\" file=\"{f}\"/>\n"));
+        }
+        s.push_str("</Collection>\n</VTKFile>\n");
+        std::fs::write(dir.join(name), s).unwrap();
+    };
+    pvd(
+        "dem.pvd",
+        &[
+            (0.0, "a0.vtu"),
+            (0.1, "a1.vtu"),
+            (0.2, "a2.vtu"),
+            (0.3, "a3.vtu"),
+        ],
+    );
+    // resumed at 0.2 (its series rewrites 0.2 and 0.3), then at 0.4 (numbered by step)
+    pvd("dem_resume40000.pvd", &[(0.4, "c0.vtu"), (0.5, "c1.vtu")]);
+    pvd(
+        "dem_resume20000.pvd",
+        &[(0.2, "b0.vtu"), (0.3, "b1.vtu"), (0.4, "b2.vtu")],
+    );
+    let s = track::figures::read_series(&dir, "dem").unwrap();
+    let names: Vec<String> = s
+        .iter()
+        .map(|e| e.1.file_name().unwrap().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        ["a0.vtu", "a1.vtu", "b0.vtu", "b1.vtu", "c0.vtu", "c1.vtu"]
+    );
+    assert_eq!(track::figures::nearest(&s, 0.31), 3);
+    std::fs::remove_dir_all(dir).ok();
+}
