@@ -407,6 +407,19 @@ pub fn line_figures(
                 x,
                 env.iter().map(|e| e.2 * 1e-3).collect(),
             ));
+            // the end walls: the cases take the envelope between them (over the bed)
+            let lo = env.iter().map(|e| e.2).fold(0.0, f64::min) * 1e-3;
+            let hi = env.iter().map(|e| e.1).fold(0.0, f64::max) * 1e-3;
+            let mut p17 = p17;
+            for (k, &xw) in run.meta.bed_x.iter().enumerate() {
+                let xp = run.paper_x(xw);
+                let label = if k == 0 {
+                    "bed end wall, left (cases: between the walls)"
+                } else {
+                    "bed end wall, right"
+                };
+                p17 = p17.with(Series::new(label, vec![xp, xp], vec![lo, hi]));
+            }
             save("fig17_rail_moment.png", vec![p17], 500)?;
         }
         Err(e) => failed.push(format!("fig17_rail_moment.png: {e}")),
