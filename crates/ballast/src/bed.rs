@@ -223,6 +223,10 @@ pub struct Bed {
     /// `width - 2 s height`; `bulk_density` and `porosity` are then over that trapezoid.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_slope: Option<f64>,
+    /// The stabilisation the sleepers got after packing, (force N, cycles) (`track::build::
+    /// stabilise`), `None` when none: a cached bed is reused only with the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stabilised: Option<(f64, usize)>,
 }
 
 impl Bed {

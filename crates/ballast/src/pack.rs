@@ -544,6 +544,7 @@ pub fn pack(
         stones: crate::bed::stones_of(&w, &sb),
         sleepers: Vec::new(),
         end_slope: None,
+        stabilised: None,
     };
     // 2b. end slopes: cut the compacted box to the trapezoid and let the ends settle freely
     if let Some(sl) = sc.pack.end_slope {

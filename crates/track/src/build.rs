@@ -162,9 +162,13 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
         return Ok((b, format!("bed from {}", p.display())));
     }
     let cache = out.join("bed.json");
+    // a cached bed is reused only when it got the stabilisation the scenario asks for (a bed
+    // packed before, or with another preload, is packed anew)
+    let want = (t.bed.crib_height > 0.0 && t.bed.preload > 0.0 && t.bed.preload_cycles > 0)
+        .then_some((t.bed.preload, t.bed.preload_cycles));
     if cache.exists() {
         if let Ok(b) = Bed::read(&cache) {
-            if fits(&b) {
+            if fits(&b) && b.stabilised == want {
                 return Ok((b, format!("bed reused from {}", cache.display())));
             }
         }
@@ -341,6 +345,7 @@ pub fn stabilise(
         b.finish_and_clear();
     }
     bed.stones = ballast::bed::stones_of(&w, &sb);
+    bed.stabilised = Some((force, cycles));
     let mut w2 = w.clone();
     w2.sync_disks();
     for (ps, b) in bed.sleepers.iter_mut().zip(&sl_ids) {
