@@ -3,7 +3,8 @@
 //! 1. Geostatic stage (when gravity is on): supports in place of the viscous boundaries (fixed
 //!    base, rollers on the sides), FLAC's local damping until the unbalanced-force ratio is below
 //!    `geostatic.ratio`; then the modulus law of Eq. (8) where a material has one, and motion reset
-//!    (displacements, velocities, time to zero; stresses kept).
+//!    (displacements, velocities, time to zero, the grid back at its reference coordinates;
+//!    stresses kept).
 //! 2. Dynamic stage: supports that become viscous-spring boundaries are replaced by their static
 //!    reactions (constant forces) plus the springs and dashpots of Eq. (9)-(10); Rayleigh damping
 //!    (Eq. 11-13); loads; histories at probes (HDF5) and snapshots (VTU/PVD) at the scenario's
@@ -160,6 +161,12 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
         }
     }
     m.reset_motion();
+    // The geostatic stage is an initial state (FLAC computes it in small strain before the
+    // dynamic stage goes large): the grid goes back to its reference coordinates with the
+    // stresses kept. In large strain it had moved with the self-weight settlement (13 mm at the
+    // surface of the paper's 10 m block), so a coupled DEM bed built on y = 0 started 13 mm
+    // above the interface and fell (run P1, docs/validation.md).
+    m.x.copy_from_slice(&m.grid.x0);
     // dynamic boundaries: supports that go away leave their reactions as constant forces
     let fix_dyn = fixities(c, &m, true);
     for n in 0..m.grid.n_gp() {

@@ -50,3 +50,26 @@ fn lamb_runs_and_records() {
     assert!(dir.join("lamb.pvd").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// After the geostatic stage the grid is back at its reference coordinates with the
+/// self-weight stresses kept (in large strain it had moved with the settlement, and a coupled
+/// DEM bed built on the reference surface started above the interface and fell).
+#[test]
+fn geostatic_stage_leaves_the_grid_at_its_reference_coordinates() {
+    let mut s = scenario("paper-block.toml");
+    s.mesh.zones_x = Some(26);
+    s.mesh.zone_size_y = Some(0.1);
+    let c = s.check().unwrap();
+    let p = fdm::run::prepare(&c, &mut |_| {}).unwrap();
+    let m = &p.model;
+    assert!(p.static_steps > 0);
+    let dev =
+        m.x.iter()
+            .zip(&m.grid.x0)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0, f64::max);
+    assert_eq!(dev, 0.0, "grid moved by {dev} m");
+    // the self-weight is carried: the vertical stress of the lowest zones is near -rho g H
+    let syy = m.zone_stress(0)[1];
+    assert!(syy < -1e5, "{syy}");
+}
