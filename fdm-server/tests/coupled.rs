@@ -5,11 +5,13 @@
 use coupling::cases;
 use coupling::solvers::{CoupledScenario, DemCoupled, FdmCoupled};
 use coupling::*;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+
+mod common;
+use common::{finish, serve, serve_with, Guard, TOKEN};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -59,8 +61,6 @@ fn python_stand_ins() {
     assert_pass(cases::python_pressure_client(&root()).unwrap());
 }
 
-const TOKEN: &str = "cli-test-token";
-
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("fdm-server-coupled-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -86,50 +86,6 @@ fn quick_variant(dir: &Path, duration: f64, dem_dt: Option<f64>) -> PathBuf {
     let p = dir.join("scenario.toml");
     std::fs::write(&p, text).unwrap();
     p
-}
-
-/// Kills the child if a test fails before it exits.
-struct Guard(Option<Child>);
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-/// Spawns `fdm-server serve` and returns it with the address it listens on.
-fn serve(scenario: &Path, out: &Path, timeout: f64) -> (Guard, std::net::SocketAddr) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fdm-server"))
-        .arg("serve")
-        .arg(scenario)
-        .args(["--listen", "127.0.0.1:0", "--timeout", &timeout.to_string()])
-        .arg("--out")
-        .arg(out)
-        .env("DFCP_TOKEN", TOKEN)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("LISTENING ")
-        .unwrap_or_else(|| panic!("fdm-server printed {line:?}"))
-        .parse()
-        .unwrap();
-    (Guard(Some(child)), addr)
-}
-
-fn finish(mut g: Guard) -> (i32, String) {
-    let out = g.0.take().unwrap().wait_with_output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 fn opts() -> TcpOptions {
@@ -384,28 +340,12 @@ fn restart_from_checkpoint_files_is_bit_identical() {
     std::fs::write(&scen, text).unwrap();
     let sc = CoupledScenario::read(&scen).unwrap();
     let run = |restart: Option<u64>| {
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_fdm-server"));
-        cmd.arg("serve")
-            .arg(&scen)
-            .args(["--listen", "127.0.0.1:0", "--timeout", "20", "--out"])
-            .arg(&dir)
-            .env("DFCP_TOKEN", TOKEN)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped());
-        if let Some(n) = restart {
-            cmd.args(["--restart", &n.to_string()]);
-        }
-        let mut child = cmd.spawn().unwrap();
-        let stdout = child.stdout.take().unwrap();
-        let mut line = String::new();
-        BufReader::new(stdout).read_line(&mut line).unwrap();
-        let addr = line
-            .trim()
-            .strip_prefix("LISTENING ")
-            .unwrap()
-            .parse()
-            .unwrap();
-        let g = Guard(Some(child));
+        let n_arg = restart.map(|n| n.to_string());
+        let extra: Vec<&str> = match &n_arg {
+            Some(n) => vec!["--restart", n],
+            None => Vec::new(),
+        };
+        let (g, addr) = serve_with(&scen, &dir, 20.0, &extra);
         let mut d = DemCoupled::new(&sc, None).unwrap();
         d.checkpoint_dir = Some(dir.join("checkpoints"));
         if let Some(n) = restart {

@@ -7,43 +7,17 @@
 
 use coupling::solvers::{CoupledScenario, DemCoupled};
 use coupling::*;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-const TOKEN: &str = "cli-test-token";
+mod common;
+use common::{finish, serve, serve_with, TOKEN};
 
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// Spawns `fdm-server serve` and returns it with the address it listens on.
-fn serve(scenario: &Path, out: &Path, timeout: f64) -> (Guard, std::net::SocketAddr) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fdm-server"))
-        .arg("serve")
-        .arg(scenario)
-        .args(["--listen", "127.0.0.1:0", "--timeout", &timeout.to_string()])
-        .arg("--out")
-        .arg(out)
-        .env("DFCP_TOKEN", TOKEN)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("LISTENING ")
-        .unwrap_or_else(|| panic!("fdm-server printed {line:?}"))
-        .parse()
-        .unwrap();
-    (Guard(Some(child)), addr)
 }
 
 fn root() -> PathBuf {
@@ -55,25 +29,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// Kills the child if the test fails before it exits.
-struct Guard(Option<Child>);
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn finish(mut g: Guard) -> (i32, String) {
-    let out = g.0.take().unwrap().wait_with_output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 fn opts() -> TcpOptions {
@@ -124,28 +79,8 @@ fn resume_continues_bit_identically() {
         .to_string();
     assert!(e.contains("--resume") && e.contains("checkpoints"), "{e}");
     let run = |out: &Path, resume: bool| {
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_fdm-server"));
-        cmd.arg("serve")
-            .arg(&scen)
-            .args(["--listen", "127.0.0.1:0", "--timeout", "20", "--out"])
-            .arg(out)
-            .env("DFCP_TOKEN", TOKEN)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped());
-        if resume {
-            cmd.arg("--resume");
-        }
-        let mut child = cmd.spawn().unwrap();
-        let stdout = child.stdout.take().unwrap();
-        let mut line = String::new();
-        BufReader::new(stdout).read_line(&mut line).unwrap();
-        let addr = line
-            .trim()
-            .strip_prefix("LISTENING ")
-            .unwrap_or_else(|| panic!("fdm-server printed {line:?}"))
-            .parse()
-            .unwrap();
-        let g = Guard(Some(child));
+        let extra: &[&str] = if resume { &["--resume"] } else { &[] };
+        let (g, addr) = serve_with(&scen, out, 20.0, extra);
         let n = if resume {
             Some(coupling::solvers::newest_checkpoint(&out.join("checkpoints")).unwrap())
         } else {
