@@ -1,6 +1,6 @@
 //! Experiment: misfit of given mechanisms (`NAME k=v,k=v` args) against a recording, per channel.
 use diagnose::analysis::Context;
-use diagnose::forward::RUN;
+use diagnose::forward::{CASE, REFERENCE, RUN};
 use diagnose::mechanism::Mechanism;
 use diagnose::sensors::Recording;
 use std::collections::BTreeMap;
@@ -13,7 +13,17 @@ fn main() {
     let rec = Recording::read(std::path::Path::new(&a[0])).unwrap();
     let mut ctx = Context::align(&sc, &rec, RUN).unwrap();
     let fl = ctx.correct().unwrap();
-    println!("floor {fl:.4}");
+    println!(
+        "floor {fl:.4} speed {:.4} km/h offset {:.5} s",
+        ctx.speed * 3.6,
+        ctx.offset
+    );
+    if let Ok(v) = std::env::var("EVALM_SPEED") {
+        ctx.speed = v.parse::<f64>().unwrap() / 3.6;
+    }
+    if let Ok(v) = std::env::var("EVALM_OFFSET") {
+        ctx.offset = v.parse().unwrap();
+    }
     let show = |name: &str, p: &[Vec<f64>]| {
         let (m, _) = ctx.misfit(p);
         let t: Vec<String> = ctx
@@ -39,6 +49,12 @@ fn main() {
             .collect();
         let mech = Mechanism::from_params(&m[0], &kv).unwrap();
         let p = ctx.predict(&mech).unwrap();
-        show(&format!("{} {}", m[0], m[1]), &p);
+        show(&format!("RUN+corr {} {}", m[0], m[1]), &p);
+        if std::env::var("EVALM_FINE").is_ok() {
+            let p = ctx.predict_at(&mech, &REFERENCE).unwrap();
+            show(&format!("REFERENCE {} {}", m[0], m[1]), &p);
+            let p = ctx.predict_at(&mech, &CASE).unwrap();
+            show(&format!("CASE {} {}", m[0], m[1]), &p);
+        }
     }
 }

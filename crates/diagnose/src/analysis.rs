@@ -69,6 +69,9 @@ pub struct Context<'a> {
     pub lam: Vec<f64>,
     /// Channel weights of the signature ranking (mean 1; all 1 until `correct`).
     pub rank_w: Vec<f64>,
+    /// Whether every prediction is re-aligned with the recording (`predict_dense_aligned`);
+    /// on after `align`, off only for experiments.
+    pub realign: bool,
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -254,6 +257,7 @@ impl<'a> Context<'a> {
             floor: vec![],
             lam: vec![],
             rank_w: vec![],
+            realign: true,
         };
         ctx.lam = vec![1.0; rec.columns.len()];
         ctx.rank_w = vec![1.0; rec.columns.len()];
@@ -303,6 +307,17 @@ impl<'a> Context<'a> {
     }
 
     fn predict_dense_at(&self, dense: &[Vec<f64>], offset: f64) -> Vec<Vec<f64>> {
+        self.predict_dense_warped(dense, offset, 1.0, 0.0)
+    }
+
+    /// Samples the dense series at simulation times tau = tc + r (t - offset - tc).
+    fn predict_dense_warped(
+        &self,
+        dense: &[Vec<f64>],
+        offset: f64,
+        r: f64,
+        tc: f64,
+    ) -> Vec<Vec<f64>> {
         self.rec
             .columns
             .iter()
@@ -312,19 +327,68 @@ impl<'a> Context<'a> {
                 sample_uniform(
                     &dense[c],
                     self.base.dt,
-                    col.t[i0..i1].iter().map(|&t| t - offset),
+                    col.t[i0..i1].iter().map(|&t| tc + r * (t - offset - tc)),
                 )
             })
             .collect()
+    }
+
+    /// Samples the dense series with the alignment that fits the recording best: the time
+    /// offset within +-ALIGN_OFFSET_S of the baseline's and a time scale within
+    /// +-ALIGN_RATIO (a train speed that far off, pivoted at the axles' mean passage time
+    /// over the sensors, so that the two are nearly independent). The baseline's alignment
+    /// (`align`) is fitted on the baseline, whose high-frequency response differs from the
+    /// recording's by the very mechanism sought: a stiffer pad moves the phase of the 556 Hz
+    /// short-wave response, and the speed and offset that match the baseline best to such a
+    /// recording were 3.5e-4 and 0.2 ms off, which alone left 0.26 of the rail and sleeper
+    /// accelerations unexplained at the true mechanism (`docs/verification.md`, Diagnosis,
+    /// 15 December). Every hypothesis, the baseline included, gets its own alignment, so the
+    /// two nuisance parameters are common to all and do not enter the criterion's count.
+    fn predict_dense_aligned(&self, dense: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        if !self.realign {
+            return self.predict_dense(dense);
+        }
+        let xs: Vec<f64> = self.rec.sensors.iter().map(|s| s.position_m).collect();
+        let mut tc = 0.0;
+        for j in 0..4 {
+            for &x in &xs {
+                tc += (x - self.wheel_x0[j]) / self.speed;
+            }
+        }
+        tc /= (4 * xs.len().max(1)) as f64;
+        let at = |x: &[f64]| {
+            self.predict_dense_warped(
+                dense,
+                self.offset + x[1] * ALIGN_OFFSET_S,
+                1.0 + x[0] * ALIGN_RATIO,
+                tc,
+            )
+        };
+        let mut f = |x: &[f64]| self.misfit(&at(x)).0;
+        let (x, _, _) = minimise(
+            &mut f,
+            &[0.0, 0.0],
+            &[0.25, 0.25],
+            &[-1.0, -1.0],
+            &[1.0, 1.0],
+            ALIGN_EVALS,
+            1e-9,
+        );
+        at(&x)
     }
 
     /// Predictions for a mechanism (a fresh forward run unless only a sensor changes).
     /// The prediction with the mechanism run at the REFERENCE resolution (no correction: the
     /// baseline's correction brings RUN runs to this level).
     pub fn predict_reference(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
-        let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, &REFERENCE)?;
+        self.predict_at(mech, &REFERENCE)
+    }
+
+    /// The prediction with the mechanism run at resolution `fid`, uncorrected.
+    pub fn predict_at(&self, mech: &Mechanism, fid: &Fidelity) -> Result<Vec<Vec<f64>>> {
+        let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, fid)?;
         let dense = dense_chains(&sim, self.rec, mech)?;
-        Ok(self.predict_dense(&dense))
+        Ok(self.predict_dense_aligned(&dense))
     }
 
     pub fn predict(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
@@ -341,7 +405,7 @@ impl<'a> Context<'a> {
                 dense_chains(&sim, self.rec, mech)?
             }
         };
-        Ok(self.predict_dense(&dense))
+        Ok(self.predict_dense_aligned(&dense))
     }
 
     /// Per-channel gains (least squares, within +-GAIN_LIMIT) and the normalised RMS misfit
@@ -511,6 +575,9 @@ impl<'a> Context<'a> {
         let mean_inv = v.iter().map(|x| 1.0 / x.max(1e-12)).sum::<f64>() / nc.max(1) as f64;
         self.rank_w = v.iter().map(|x| 1.0 / x.max(1e-12) / mean_inv).collect();
         self.lam = vec![1.0; nc];
+        // the floor compares the two resolutions at one alignment; the baseline prediction
+        // itself gets its own best alignment, like every hypothesis
+        self.base_pred = self.predict_dense_aligned(&dense);
         Ok((e / nc.max(1) as f64).sqrt())
     }
 
@@ -758,6 +825,13 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
         Mechanism::RailEndConstraint { .. } => return None,
     })
 }
+
+/// Bounds of the per-prediction alignment (`Context::predict_dense_aligned`): time scale
+/// (relative train speed) and time offset, s, about the baseline's; and its evaluations
+/// (resamplings, no forward run).
+const ALIGN_RATIO: f64 = 1.5e-3;
+const ALIGN_OFFSET_S: f64 = 6e-4;
+const ALIGN_EVALS: usize = 80;
 
 /// Fitted hypotheses re-evaluated at the REFERENCE resolution before the verdict.
 const REFINE_TOP: usize = 3;
