@@ -4,7 +4,7 @@
 //! - `track run SCEN [--out OUT] [--resume]`: build, the two servers over TCP
 //!   (`scripts/run-coupled.sh`), figures and check (what `scripts/run-track.sh` does);
 //! - `track figures OUT`, `track check OUT [--json PATH]`: post-processing of a finished run;
-//! - `track verify [--full] --out target/verify/track.json`: the quick (or the paper's) track
+//! - `track verify [--full] [--resume] --out target/verify/track.json`: the quick (or the paper's) track
 //!   end to end and the validation cases.
 //!
 //! Exit codes: 2 bad scenario, 3 I/O, 1 other failures (a failed case in verify/check).
@@ -58,6 +58,11 @@ enum Cmd {
         out: PathBuf,
         #[arg(long)]
         full: bool,
+        /// Continue the run in target/verify/track-full (or -quick) from its newest
+        /// checkpoint instead of building and starting anew (the full track at 5e-7 s takes
+        /// about 4 hours: it can be run in pieces).
+        #[arg(long)]
+        resume: bool,
     },
 }
 
@@ -78,7 +83,7 @@ fn main() {
                 bail!("some cases are outside their tolerance")
             }
         }),
-        Cmd::Verify { out, full } => cmd_verify(&out, full),
+        Cmd::Verify { out, full, resume } => cmd_verify(&out, full, resume),
     };
     if let Err(e) = r {
         eprintln!("track: error: {e:#}");
@@ -217,7 +222,7 @@ fn cmd_check(out: &Path, json: Option<&Path>) -> Result<bool> {
     Ok(rep.all_pass())
 }
 
-fn cmd_verify(json: &Path, full: bool) -> Result<()> {
+fn cmd_verify(json: &Path, full: bool, resume: bool) -> Result<()> {
     let r = root();
     let (scen, out) = if full {
         (
@@ -231,8 +236,11 @@ fn cmd_verify(json: &Path, full: bool) -> Result<()> {
         )
     };
     let t0 = std::time::Instant::now();
-    cmd_build(&scen, &out)?;
-    run_coupled(&out, false)?;
+    let resume = resume && out.join("coupled.toml").exists();
+    if !resume {
+        cmd_build(&scen, &out)?;
+    }
+    run_coupled(&out, resume)?;
     let figs = cmd_figures(&out);
     let ok = cmd_check(&out, Some(json))?;
     if let Err(e) = figs {
