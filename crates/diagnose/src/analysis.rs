@@ -334,7 +334,7 @@ impl<'a> Context<'a> {
     }
 
     /// Samples the dense series with the alignment that fits the recording best: the time
-    /// offset within +-ALIGN_OFFSET_S of the baseline's and a time scale within
+    /// offset within +-ALIGN_OFFSET_S of the baseline's (a grid, then a local search) and a time scale within
     /// +-ALIGN_RATIO (a train speed that far off, pivoted at the axles' mean passage time
     /// over the sensors, so that the two are nearly independent). The baseline's alignment
     /// (`align`) is fitted on the baseline, whose high-frequency response differs from the
@@ -356,21 +356,34 @@ impl<'a> Context<'a> {
             }
         }
         tc /= (4 * xs.len().max(1)) as f64;
+        // x = (scale - 1 in ALIGN_RATIO, offset change in ms)
         let at = |x: &[f64]| {
             self.predict_dense_warped(
                 dense,
-                self.offset + x[1] * ALIGN_OFFSET_S,
+                self.offset + x[1] * 1e-3,
                 1.0 + x[0] * ALIGN_RATIO,
                 tc,
             )
         };
         let mut f = |x: &[f64]| self.misfit(&at(x)).0;
+        // the offset first on a grid (the misfit is periodic in it at the 556 Hz short wave,
+        // 1.8 ms, so a local search alone can stop a cycle off), then both by Nelder-Mead
+        let lim = ALIGN_OFFSET_S * 1e3;
+        let steps = (lim / ALIGN_GRID_MS).round() as i32;
+        let mut best = (f64::INFINITY, 0.0);
+        for k in -steps..=steps {
+            let d = k as f64 * ALIGN_GRID_MS;
+            let v = f(&[0.0, d]);
+            if v < best.0 {
+                best = (v, d);
+            }
+        }
         let (x, _, _) = minimise(
             &mut f,
-            &[0.0, 0.0],
-            &[0.25, 0.25],
-            &[-1.0, -1.0],
-            &[1.0, 1.0],
+            &[0.0, best.1],
+            &[0.25, 0.5 * ALIGN_GRID_MS],
+            &[-1.0, -lim],
+            &[1.0, lim],
             ALIGN_EVALS,
             1e-9,
         );
@@ -830,7 +843,11 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
 /// (relative train speed) and time offset, s, about the baseline's; and its evaluations
 /// (resamplings, no forward run).
 const ALIGN_RATIO: f64 = 1.5e-3;
-const ALIGN_OFFSET_S: f64 = 6e-4;
+/// The offset bound is wide because a strong mechanism pulls the baseline's alignment: a
+/// 1.5 mm, 0.4 m dip moved it 2.7 ms (dipped_joint_c). The offset grid step (ms) is well
+/// under the short wave's 1.8 ms period.
+const ALIGN_OFFSET_S: f64 = 4e-3;
+const ALIGN_GRID_MS: f64 = 0.1;
 const ALIGN_EVALS: usize = 80;
 
 /// Fitted hypotheses re-evaluated at the REFERENCE resolution before the verdict.
@@ -1669,6 +1686,14 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
             first_contact_m: grid[b],
         };
     }
+    let mut alpha = alpha;
+    if let Mechanism::DippedJoint { x_m, .. } = m0 {
+        let (m, n) = scan_dip(ctx, x_m)?;
+        m0 = m;
+        // the scan's depth is already the amplitude: no further scaling
+        alpha = 1.0;
+        scanned += n;
+    }
     let m0 = &m0;
     let Some(mut fs) = fit_space(m0, alpha) else {
         let (m, mw) = eval(m0);
@@ -1698,6 +1723,93 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
         .map(|s| s.1)
         .unwrap_or(f64::NAN);
     Ok(((fs.build)(&x), m, v, n + scanned))
+}
+
+/// Positions and lengths of the dipped-joint scan before its Nelder-Mead fit.
+const DIP_SCAN_HALF_M: f64 = 1.5;
+const DIP_SCAN_STEP_M: f64 = 0.2;
+const DIP_SCAN_LENGTHS_M: [f64; 3] = [0.4, 0.7, 1.2];
+const DIP_SCAN_DEPTH_M: f64 = 1.0e-3;
+
+/// A dipped joint's start point: a grid of positions (the probe's +-DIP_SCAN_HALF_M, the fit's
+/// box) and lengths, each run once at 1 mm, its depth then read by least squares from the
+/// change it makes (the response is nearly linear in the depth of a shallow dip), and the
+/// grid point of least misfit at that depth returned. The Nelder-Mead fit alone, from the
+/// burst locator's probe, stopped at 1.39 mm for a 2 mm, 1 m dip (misfit 0.24, against 0.020
+/// at the truth: dipped_joint_b) and stayed 0.83 m from a 0.4 m dip the locator had misplaced
+/// (dipped_joint_c). Returns (start mechanism, forward runs).
+fn scan_dip(ctx: &Context, x_probe: f64) -> Result<(Mechanism, usize)> {
+    let n = (DIP_SCAN_HALF_M / DIP_SCAN_STEP_M).round() as i32;
+    let grid: Vec<(f64, f64)> = (-n..=n)
+        .flat_map(|k| {
+            DIP_SCAN_LENGTHS_M
+                .iter()
+                .map(move |&l| (x_probe + k as f64 * DIP_SCAN_STEP_M, l))
+        })
+        .collect();
+    let base = &ctx.base_pred;
+    let vals: Vec<(f64, f64)> = grid
+        .par_iter()
+        .map(|&(x_m, length_m)| {
+            let m = Mechanism::DippedJoint {
+                x_m,
+                depth_m: DIP_SCAN_DEPTH_M,
+                length_m,
+            };
+            let Ok(p) = ctx.predict(&m) else {
+                return (f64::MAX, 0.0);
+            };
+            // least-squares amplitude of the change, each channel normalised like the misfit
+            let (mut num, mut den) = (0.0, 0.0);
+            for c in 0..p.len() {
+                let (i0, i1) = ctx.range[c];
+                let y = &ctx.rec.columns[c].y[i0..i1];
+                for ((yi, bi), pi) in y.iter().zip(&base[c]).zip(&p[c]) {
+                    let d = pi - bi;
+                    num += (yi - bi) * d / ctx.rec_energy[c];
+                    den += d * d / ctx.rec_energy[c];
+                }
+            }
+            let s = if den > 0.0 {
+                (num / den).clamp(0.0, 20.0)
+            } else {
+                0.0
+            };
+            let q: Vec<Vec<f64>> = base
+                .iter()
+                .zip(&p)
+                .map(|(b, pc)| {
+                    b.iter()
+                        .zip(pc)
+                        .map(|(bi, pi)| bi + s * (pi - bi))
+                        .collect()
+                })
+                .collect();
+            (ctx.misfit_weighted(&q), s)
+        })
+        .collect();
+    let b = (0..vals.len())
+        .min_by(|&i, &j| vals[i].0.total_cmp(&vals[j].0))
+        .unwrap_or(0);
+    if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+        for (g, v) in grid.iter().zip(&vals) {
+            eprintln!(
+                "dip scan: x {:.2} length {:.2} depth {:.3} mm: {:.4}",
+                g.0,
+                g.1,
+                v.1 * DIP_SCAN_DEPTH_M * 1e3,
+                v.0
+            );
+        }
+    }
+    Ok((
+        Mechanism::DippedJoint {
+            x_m: grid[b].0,
+            depth_m: (vals[b].1 * DIP_SCAN_DEPTH_M).max(1e-5),
+            length_m: grid[b].1,
+        },
+        grid.len(),
+    ))
 }
 
 /// The gap of a hanging sleeper in three stages. The sleeper's impacts on the ballast move in

@@ -262,7 +262,6 @@ pub fn param_error(
 }
 
 pub fn run_case(sc: &Scenario, c: &VCase, dir: &Path, noise: f64) -> Result<Outcome> {
-    let t0 = std::time::Instant::now();
     let cd = dir.join(&c.name);
     let truth = make_case(sc, c.mech.clone(), noise, c.seed, &cd)?;
     let rec = Recording::read(&cd)?;
@@ -290,7 +289,7 @@ pub fn run_case(sc: &Scenario, c: &VCase, dir: &Path, noise: f64) -> Result<Outc
         param_error: param_error(&tm, &d.verdict.params, &d.verdict.mechanism),
         misfit_ratio: d.misfit_after / d.misfit_before,
         truth: tm,
-        seconds: t1.elapsed().as_secs_f64().max(0.0) + 0.0 * t0.elapsed().as_secs_f64(),
+        seconds: t1.elapsed().as_secs_f64(),
     })
 }
 
@@ -301,9 +300,27 @@ pub fn verify(
     dir: &Path,
     noise: f64,
 ) -> Result<(Report, Vec<Outcome>)> {
+    // progress: one line per finished case (the suite takes about half an hour)
+    let done_n = std::sync::atomic::AtomicUsize::new(0);
     let outs: Vec<Result<Outcome>> = cases
         .par_iter()
-        .map(|c| run_case(sc, c, dir, noise))
+        .map(|c| {
+            let o = run_case(sc, c, dir, noise);
+            let k = done_n.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            match &o {
+                Ok(o) => eprintln!(
+                    "diagnose verify: {k}/{} {}: verdict {}, misfit ratio {:.3}, parameter error {:.3} ({:.0} s)",
+                    cases.len(),
+                    o.name,
+                    o.verdict,
+                    o.misfit_ratio,
+                    o.param_error,
+                    o.seconds
+                ),
+                Err(e) => eprintln!("diagnose verify: {k}/{} {}: {e}", cases.len(), c.name),
+            }
+            o
+        })
         .collect();
     let mut rep = Report::new("diagnose");
     let mut done = Vec::new();
