@@ -334,9 +334,9 @@ impl<'a> Context<'a> {
     }
 
     /// Samples the dense series with the alignment that fits the recording best: the time
-    /// offset within +-ALIGN_OFFSET_S of the baseline's (a grid, then a local search) and a time scale within
-    /// +-ALIGN_RATIO (a train speed that far off, pivoted at the axles' mean passage time
-    /// over the sensors, so that the two are nearly independent). The baseline's alignment
+    /// offset within +-ALIGN_OFFSET_S of the baseline's (a grid, then a local search) and a
+    /// time scale within +-ALIGN_RATIO (a train speed that far off, pivoted at the axles' mean
+    /// passage time over the sensors, so that the two are nearly independent). The baseline's alignment
     /// (`align`) is fitted on the baseline, whose high-frequency response differs from the
     /// recording's by the very mechanism sought: a stiffer pad moves the phase of the 556 Hz
     /// short-wave response, and the speed and offset that match the baseline best to such a
@@ -345,9 +345,24 @@ impl<'a> Context<'a> {
     /// 15 December). Every hypothesis, the baseline included, gets its own alignment, so the
     /// two nuisance parameters are common to all and do not enter the criterion's count.
     fn predict_dense_aligned(&self, dense: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        self.predict_dense_aligned_at(dense, self.offset)
+    }
+
+    /// `predict_dense_aligned` about the offset `anchor` instead of the baseline's.
+    fn predict_dense_aligned_at(&self, dense: &[Vec<f64>], anchor: f64) -> Vec<Vec<f64>> {
         if !self.realign {
-            return self.predict_dense(dense);
+            return self.predict_dense_at(dense, anchor);
         }
+        let (tc, x) = self.best_alignment(dense, false, anchor);
+        self.predict_dense_warped(dense, anchor + x[1] * 1e-3, 1.0 + x[0] * ALIGN_RATIO, tc)
+    }
+
+    /// The alignment (pivot time tc; scale - 1 in units of ALIGN_RATIO, offset change in ms)
+    /// of least misfit for the dense series. Narrow: Nelder-Mead within +-ALIGN_OFFSET_S of
+    /// `offset`. Wide: the offset first on a grid over +-ALIGN_WIDE_S (the misfit is periodic
+    /// in the offset at the 556 Hz short wave, 1.8 ms, so a local search alone can stop a cycle
+    /// off), then both by Nelder-Mead from the best grid point.
+    fn best_alignment(&self, dense: &[Vec<f64>], wide: bool, anchor: f64) -> (f64, Vec<f64>) {
         let xs: Vec<f64> = self.rec.sensors.iter().map(|s| s.position_m).collect();
         let mut tc = 0.0;
         for j in 0..4 {
@@ -356,45 +371,47 @@ impl<'a> Context<'a> {
             }
         }
         tc /= (4 * xs.len().max(1)) as f64;
-        // x = (scale - 1 in ALIGN_RATIO, offset change in ms)
         let at = |x: &[f64]| {
-            self.predict_dense_warped(
-                dense,
-                self.offset + x[1] * 1e-3,
-                1.0 + x[0] * ALIGN_RATIO,
-                tc,
-            )
+            self.predict_dense_warped(dense, anchor + x[1] * 1e-3, 1.0 + x[0] * ALIGN_RATIO, tc)
         };
         let mut f = |x: &[f64]| self.misfit(&at(x)).0;
-        // the offset first on a grid (the misfit is periodic in it at the 556 Hz short wave,
-        // 1.8 ms, so a local search alone can stop a cycle off), then both by Nelder-Mead
-        let lim = ALIGN_OFFSET_S * 1e3;
-        let steps = (lim / ALIGN_GRID_MS).round() as i32;
-        let mut best = (f64::INFINITY, 0.0);
-        for k in -steps..=steps {
-            let d = k as f64 * ALIGN_GRID_MS;
-            let v = f(&[0.0, d]);
-            if v < best.0 {
-                best = (v, d);
+        let mut start = 0.0;
+        let mut lim = ALIGN_OFFSET_S * 1e3;
+        if wide {
+            lim = ALIGN_WIDE_S * 1e3;
+            let steps = (lim / ALIGN_GRID_MS).round() as i32;
+            let mut best = f64::INFINITY;
+            for k in -steps..=steps {
+                let d = k as f64 * ALIGN_GRID_MS;
+                let v = f(&[0.0, d]);
+                if v < best {
+                    (best, start) = (v, d);
+                }
             }
         }
         let (x, _, _) = minimise(
             &mut f,
-            &[0.0, best.1],
-            &[0.25, 0.5 * ALIGN_GRID_MS],
-            &[-1.0, -lim],
-            &[1.0, lim],
+            &[0.0, start],
+            &[0.25, 0.25 * ALIGN_OFFSET_S * 1e3],
+            &[-1.0, start - lim],
+            &[1.0, start + lim],
             ALIGN_EVALS,
             1e-9,
         );
-        at(&x)
+        (tc, x)
     }
 
-    /// Predictions for a mechanism (a fresh forward run unless only a sensor changes).
     /// The prediction with the mechanism run at the REFERENCE resolution (no correction: the
     /// baseline's correction brings RUN runs to this level).
     pub fn predict_reference(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
-        self.predict_at(mech, &REFERENCE)
+        self.predict_reference_at(mech, self.offset)
+    }
+
+    /// `predict_reference` aligned about the offset `anchor`.
+    pub fn predict_reference_at(&self, mech: &Mechanism, anchor: f64) -> Result<Vec<Vec<f64>>> {
+        let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, &REFERENCE)?;
+        let dense = dense_chains(&sim, self.rec, mech)?;
+        Ok(self.predict_dense_aligned_at(&dense, anchor))
     }
 
     /// The prediction with the mechanism run at resolution `fid`, uncorrected.
@@ -404,9 +421,16 @@ impl<'a> Context<'a> {
         Ok(self.predict_dense_aligned(&dense))
     }
 
+    /// Predictions for a mechanism (a fresh forward run unless only a sensor changes).
     pub fn predict(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
+        self.predict_anchored(mech, self.offset)
+    }
+
+    /// `predict` aligned about the offset `anchor` instead of the baseline's.
+    pub fn predict_anchored(&self, mech: &Mechanism, anchor: f64) -> Result<Vec<Vec<f64>>> {
         let dense = match mech {
-            Mechanism::None => return Ok(self.base_pred.clone()),
+            Mechanism::None if anchor == self.offset => return Ok(self.base_pred.clone()),
+            Mechanism::None => dense_chains(&self.base, self.rec, mech)?,
             Mechanism::SensorResonance { .. } => dense_chains(&self.base, self.rec, mech)?,
             _ => {
                 let mut sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, &self.fid)?;
@@ -418,7 +442,7 @@ impl<'a> Context<'a> {
                 dense_chains(&sim, self.rec, mech)?
             }
         };
-        Ok(self.predict_dense_aligned(&dense))
+        Ok(self.predict_dense_aligned_at(&dense, anchor))
     }
 
     /// Per-channel gains (least squares, within +-GAIN_LIMIT) and the normalised RMS misfit
@@ -588,8 +612,17 @@ impl<'a> Context<'a> {
         let mean_inv = v.iter().map(|x| 1.0 / x.max(1e-12)).sum::<f64>() / nc.max(1) as f64;
         self.rank_w = v.iter().map(|x| 1.0 / x.max(1e-12) / mean_inv).collect();
         self.lam = vec![1.0; nc];
-        // the floor compares the two resolutions at one alignment; the baseline prediction
-        // itself gets its own best alignment, like every hypothesis
+        // The floor compares the two resolutions at one alignment. Then the offset is
+        // re-anchored on the corrected baseline over a wide window (a strong mechanism pulls
+        // the envelope alignment of `align`: a 1.5 mm, 0.4 m dip by 2.7 ms, dipped_joint_c),
+        // and every prediction, the baseline's included, gets its own best alignment within
+        // the narrow window about it. A wide window per prediction instead let the fits trade a
+        // short-wave cycle of offset (1.8 ms) against 4 cm of a wheel flat's contact point and
+        // stop there (wheel_flat_a: misfit 0.13 against 0.021).
+        if self.realign {
+            let (_, x) = self.best_alignment(&dense, true, self.offset);
+            self.offset += x[1] * 1e-3;
+        }
         self.base_pred = self.predict_dense_aligned(&dense);
         Ok((e / nc.max(1) as f64).sqrt())
     }
@@ -685,6 +718,10 @@ pub struct Hypothesis {
     pub evaluations: usize,
     #[serde(skip)]
     pub mech: Mechanism,
+    /// The time offset its predictions are aligned about (the baseline's, unless the fit
+    /// moved a short-wave cycle: `fit`).
+    #[serde(skip)]
+    pub anchor: f64,
 }
 
 /// A candidate: a probe instance and how to fit from it.
@@ -843,10 +880,12 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
 /// (relative train speed) and time offset, s, about the baseline's; and its evaluations
 /// (resamplings, no forward run).
 const ALIGN_RATIO: f64 = 1.5e-3;
-/// The offset bound is wide because a strong mechanism pulls the baseline's alignment: a
-/// 1.5 mm, 0.4 m dip moved it 2.7 ms (dipped_joint_c). The offset grid step (ms) is well
-/// under the short wave's 1.8 ms period.
-const ALIGN_OFFSET_S: f64 = 4e-3;
+/// The narrow offset window is under half the short wave's 1.8 ms period; the wide one (the
+/// baseline's re-anchoring, `Context::correct`) covers a strong mechanism's pull on the
+/// envelope alignment (2.7 ms for a 1.5 mm, 0.4 m dip: dipped_joint_c), searched on a grid
+/// of ALIGN_GRID_MS (ms).
+const ALIGN_OFFSET_S: f64 = 6e-4;
+const ALIGN_WIDE_S: f64 = 4e-3;
 const ALIGN_GRID_MS: f64 = 0.1;
 const ALIGN_EVALS: usize = 80;
 
@@ -1496,9 +1535,10 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
                         signature_score: score,
                         evaluations: 0,
                         mech: mech0,
+                        anchor: ctx.offset,
                     });
                 }
-                let (mech, m, mw, evals) = fit(&ctx, &mech0, alpha)?;
+                let (mech, m, mw, evals, anchor) = fit(&ctx, &mech0, alpha)?;
                 Ok(Hypothesis {
                     mechanism: mech.name().into(),
                     params: mech.params(),
@@ -1508,6 +1548,7 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
                     signature_score: score,
                     evaluations: evals,
                     mech,
+                    anchor,
                 })
             })
             .collect();
@@ -1539,7 +1580,7 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     let refined: Vec<Result<(usize, f64, f64)>> = order
         .par_iter()
         .map(|&i| {
-            let p = ctx.predict_reference(&hyps[i].mech)?;
+            let p = ctx.predict_reference_at(&hyps[i].mech, hyps[i].anchor)?;
             Ok((i, ctx.misfit(&p).0, ctx.misfit_weighted(&p)))
         })
         .collect();
@@ -1557,9 +1598,11 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
         runs += 1;
     }
     let mut verdict = (Mechanism::None, m0, none_ic);
+    let mut anchor = ctx.offset;
     for h in &hyps {
         if h.information_criterion.is_finite() && h.information_criterion < verdict.2 {
             verdict = (h.mech.clone(), h.misfit_after, h.information_criterion);
+            anchor = h.anchor;
         }
     }
     hyps.sort_by(|a, b| {
@@ -1577,7 +1620,7 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     });
     let explained_pred = match verdict.0 {
         Mechanism::None | Mechanism::SensorResonance { .. } => ctx.predict(&verdict.0)?,
-        _ => ctx.predict_reference(&verdict.0)?,
+        _ => ctx.predict_reference_at(&verdict.0, anchor)?,
     };
     Ok(Diagnosis {
         verdict: Verdict {
@@ -1604,7 +1647,7 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
 /// Fits one mechanism from its probe: Nelder-Mead over its continuous parameters, or
 /// enumeration of the held sleepers for the rail-end constraint. The objective is the
 /// weighted misfit; returns (mechanism, misfit, weighted misfit, forward runs).
-fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64, usize)> {
+fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64, usize, f64)> {
     let eval = |m: &Mechanism| -> (f64, f64) {
         match ctx.predict(m) {
             Ok(p) => (ctx.misfit(&p).0, ctx.misfit_weighted(&p)),
@@ -1631,10 +1674,12 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
             vals[b].0,
             vals[b].1,
             list.len(),
+            ctx.offset,
         ));
     }
     if let Mechanism::HangingSleeper { sleeper, gap_m } = *m0 {
-        return fit_gap(ctx, sleeper, gap_m, &eval);
+        let (m, a, b, n) = fit_gap(ctx, sleeper, gap_m, &eval)?;
+        return Ok((m, a, b, n, ctx.offset));
     }
     let mut scanned = 0;
     let mut m0 = m0.clone();
@@ -1697,7 +1742,7 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
     let m0 = &m0;
     let Some(mut fs) = fit_space(m0, alpha) else {
         let (m, mw) = eval(m0);
-        return Ok((m0.clone(), m, mw, 1));
+        return Ok((m0.clone(), m, mw, 1, ctx.offset));
     };
     if let Mechanism::Corrugation { wavelength_m, .. } = *m0 {
         // keep the wavelength inside the allowed interval that holds the probe
@@ -1722,7 +1767,111 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
         .find(|(p, _)| *p == x)
         .map(|s| s.1)
         .unwrap_or(f64::NAN);
-    Ok(((fs.build)(&x), m, v, n + scanned))
+    let fitted = (fs.build)(&x);
+    if let Mechanism::DippedJoint { .. } = fitted {
+        let (best, n2) = dip_cycles(ctx, &fitted, (m, v))?;
+        if let Some((mech, m2, v2, anchor)) = best {
+            return Ok((mech, m2, v2, n + scanned + n2, anchor));
+        }
+        return Ok((fitted, m, v, n + scanned + n2, ctx.offset));
+    }
+    Ok((fitted, m, v, n + scanned, ctx.offset))
+}
+
+/// Short-wave cycles of offset a dipped-joint fit is tried at, each way.
+const DIP_CYCLES: i32 = 2;
+
+/// A dip's position and the time offset trade against each other: moving the offset by one
+/// period of the scenario's shortest irregularity harmonic (0.04 m, 1.8 ms at 80 km/h) and
+/// the dip by the distance the train covers in it leaves both the short-wave response and
+/// the dip's own response where they were, and only the quasi-static passages move. When the
+/// baseline's offset is a cycle off (a strong dip pulls it: dipped_joint_c, 1.5 mm, 0.4 m,
+/// 2.7 ms; the baseline alone prefers the wrong cycle), the fit compensates with the dip's
+/// position and stops there. So the fitted dip is tried at +-1 and +-2 cycles (the
+/// predictions aligned about the moved offset), and from the best of them, if better, the fit
+/// runs again. Returns the better (mechanism, misfit, weighted misfit, anchor), if any, and
+/// the forward runs used.
+#[allow(clippy::type_complexity)]
+fn dip_cycles(
+    ctx: &Context,
+    fitted: &Mechanism,
+    (m, v): (f64, f64),
+) -> Result<(Option<(Mechanism, f64, f64, f64)>, usize)> {
+    let Mechanism::DippedJoint {
+        x_m,
+        depth_m,
+        length_m,
+    } = *fitted
+    else {
+        return Ok((None, 0));
+    };
+    let Some(lambda) = ctx
+        .sc
+        .irregularity
+        .harmonics
+        .iter()
+        .map(|h| h.wavelength)
+        .filter(|l| *l > 0.0)
+        .min_by(|a, b| a.total_cmp(b))
+    else {
+        return Ok((None, 0));
+    };
+    let period = lambda / ctx.speed;
+    let eval_at = |mech: &Mechanism, anchor: f64| -> (f64, f64) {
+        match ctx.predict_anchored(mech, anchor) {
+            Ok(p) => (ctx.misfit(&p).0, ctx.misfit_weighted(&p)),
+            Err(_) => (f64::MAX, f64::MAX),
+        }
+    };
+    let ks: Vec<i32> = (-DIP_CYCLES..=DIP_CYCLES).filter(|k| *k != 0).collect();
+    let tries: Vec<(f64, Mechanism, (f64, f64))> = ks
+        .par_iter()
+        .map(|&k| {
+            let d = k as f64 * period;
+            let mech = Mechanism::DippedJoint {
+                x_m: x_m - ctx.speed * d,
+                depth_m,
+                length_m,
+            };
+            let r = eval_at(&mech, ctx.offset + d);
+            (ctx.offset + d, mech, r)
+        })
+        .collect();
+    let mut n = tries.len();
+    let Some(best) = tries
+        .iter()
+        .filter(|t| t.2 .1 < v)
+        .min_by(|a, b| a.2 .1.total_cmp(&b.2 .1))
+    else {
+        return Ok((None, n));
+    };
+    let anchor = best.0;
+    let mut seen: Vec<(Mechanism, f64, f64)> = vec![(best.1.clone(), best.2 .0, best.2 .1)];
+    let Some(fs) = fit_space(&best.1, 1.0) else {
+        return Ok((None, n));
+    };
+    let mut f = |x: &[f64]| {
+        let mech = (fs.build)(x);
+        let (a, b) = eval_at(&mech, anchor);
+        seen.push((mech, a, b));
+        b
+    };
+    let (_, _, n2) = minimise(&mut f, &fs.x0, &fs.step, &fs.lo, &fs.hi, fs.max_evals, 1e-4);
+    n += n2;
+    let b = seen
+        .into_iter()
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+        .expect("the start point is in the list");
+    if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+        eprintln!(
+            "dip cycles: {:?} misfit {m:.4} -> {:?} misfit {:.4} at offset {:+.2} ms",
+            fitted,
+            b.0,
+            b.1,
+            (anchor - ctx.offset) * 1e3
+        );
+    }
+    Ok((Some((b.0, b.1, b.2, anchor)), n))
 }
 
 /// Positions and lengths of the dipped-joint scan before its Nelder-Mead fit.
