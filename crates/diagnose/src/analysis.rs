@@ -334,16 +334,16 @@ impl<'a> Context<'a> {
     }
 
     /// Samples the dense series with the alignment that fits the recording best: the time
-    /// offset within +-ALIGN_OFFSET_S of the baseline's (a grid, then a local search) and a
-    /// time scale within +-ALIGN_RATIO (a train speed that far off, pivoted at the axles' mean
-    /// passage time over the sensors, so that the two are nearly independent). The baseline's alignment
-    /// (`align`) is fitted on the baseline, whose high-frequency response differs from the
-    /// recording's by the very mechanism sought: a stiffer pad moves the phase of the 556 Hz
-    /// short-wave response, and the speed and offset that match the baseline best to such a
-    /// recording were 3.5e-4 and 0.2 ms off, which alone left 0.26 of the rail and sleeper
-    /// accelerations unexplained at the true mechanism (`docs/verification.md`, Diagnosis,
-    /// 15 December). Every hypothesis, the baseline included, gets its own alignment, so the
-    /// two nuisance parameters are common to all and do not enter the criterion's count.
+    /// offset within +-ALIGN_OFFSET_S of the baseline's and a time scale within +-ALIGN_RATIO
+    /// (a train speed that far off, pivoted at the axles' mean passage time over the sensors,
+    /// so that the two are nearly independent). The alignment of `align` is fitted on the
+    /// baseline, whose high-frequency response differs from the recording's by the very
+    /// mechanism sought: a stiffer pad moves the phase of the 556 Hz short-wave response, and
+    /// the speed and offset that match the baseline best to such a recording were 3.5e-4 and
+    /// 0.2 ms off, which alone left 0.26 of the rail and sleeper accelerations unexplained at
+    /// the true mechanism (docs/physics.md, Diagnosis, "Per-prediction alignment"). Every
+    /// hypothesis, the baseline included, gets its own alignment, so the two nuisance
+    /// parameters are common to all and do not enter the criterion's count.
     fn predict_dense_aligned(&self, dense: &[Vec<f64>]) -> Vec<Vec<f64>> {
         self.predict_dense_aligned_at(dense, self.offset)
     }
