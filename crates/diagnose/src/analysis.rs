@@ -353,16 +353,13 @@ impl<'a> Context<'a> {
         if !self.realign {
             return self.predict_dense_at(dense, anchor);
         }
-        let (tc, x) = self.best_alignment(dense, false, anchor);
+        let (tc, x) = self.best_alignment(dense, anchor);
         self.predict_dense_warped(dense, anchor + x[1] * 1e-3, 1.0 + x[0] * ALIGN_RATIO, tc)
     }
 
     /// The alignment (pivot time tc; scale - 1 in units of ALIGN_RATIO, offset change in ms)
-    /// of least misfit for the dense series. Narrow: Nelder-Mead within +-ALIGN_OFFSET_S of
-    /// `offset`. Wide: the offset first on a grid over +-ALIGN_WIDE_S (the misfit is periodic
-    /// in the offset at the 556 Hz short wave, 1.8 ms, so a local search alone can stop a cycle
-    /// off), then both by Nelder-Mead from the best grid point.
-    fn best_alignment(&self, dense: &[Vec<f64>], wide: bool, anchor: f64) -> (f64, Vec<f64>) {
+    /// of least misfit for the dense series: Nelder-Mead within +-ALIGN_OFFSET_S of `anchor`.
+    fn best_alignment(&self, dense: &[Vec<f64>], anchor: f64) -> (f64, Vec<f64>) {
         let xs: Vec<f64> = self.rec.sensors.iter().map(|s| s.position_m).collect();
         let mut tc = 0.0;
         for j in 0..4 {
@@ -375,26 +372,13 @@ impl<'a> Context<'a> {
             self.predict_dense_warped(dense, anchor + x[1] * 1e-3, 1.0 + x[0] * ALIGN_RATIO, tc)
         };
         let mut f = |x: &[f64]| self.misfit(&at(x)).0;
-        let mut start = 0.0;
-        let mut lim = ALIGN_OFFSET_S * 1e3;
-        if wide {
-            lim = ALIGN_WIDE_S * 1e3;
-            let steps = (lim / ALIGN_GRID_MS).round() as i32;
-            let mut best = f64::INFINITY;
-            for k in -steps..=steps {
-                let d = k as f64 * ALIGN_GRID_MS;
-                let v = f(&[0.0, d]);
-                if v < best {
-                    (best, start) = (v, d);
-                }
-            }
-        }
+        let lim = ALIGN_OFFSET_S * 1e3;
         let (x, _, _) = minimise(
             &mut f,
-            &[0.0, start],
-            &[0.25, 0.25 * ALIGN_OFFSET_S * 1e3],
-            &[-1.0, start - lim],
-            &[1.0, start + lim],
+            &[0.0, 0.0],
+            &[0.25, 0.25 * lim],
+            &[-1.0, -lim],
+            &[1.0, lim],
             ALIGN_EVALS,
             1e-9,
         );
@@ -612,17 +596,15 @@ impl<'a> Context<'a> {
         let mean_inv = v.iter().map(|x| 1.0 / x.max(1e-12)).sum::<f64>() / nc.max(1) as f64;
         self.rank_w = v.iter().map(|x| 1.0 / x.max(1e-12) / mean_inv).collect();
         self.lam = vec![1.0; nc];
-        // The floor compares the two resolutions at one alignment. Then the offset is
-        // re-anchored on the corrected baseline over a wide window (a strong mechanism pulls
-        // the envelope alignment of `align`: a 1.5 mm, 0.4 m dip by 2.7 ms, dipped_joint_c),
-        // and every prediction, the baseline's included, gets its own best alignment within
-        // the narrow window about it. A wide window per prediction instead let the fits trade a
-        // short-wave cycle of offset (1.8 ms) against 4 cm of a wheel flat's contact point and
-        // stop there (wheel_flat_a: misfit 0.13 against 0.021).
-        if self.realign {
-            let (_, x) = self.best_alignment(&dense, true, self.offset);
-            self.offset += x[1] * 1e-3;
-        }
+        // The floor compares the two resolutions at one alignment; then every prediction, the
+        // baseline's included, gets its own best alignment within the narrow window about
+        // the offset of `align`. Not re-anchored on the baseline over a wide window: where
+        // the mechanism is strong the baseline prefers a wrong offset (sensor_resonance_b,
+        // a 350 Hz sleeper accelerometer resonance: 0.76 ms off, fitted zeta 0.31 for 0.08);
+        // and a wide window per prediction let the fits trade a short-wave cycle of offset
+        // (1.8 ms) against 4 cm of a wheel flat's contact point and stop there (wheel_flat_a:
+        // misfit 0.13 against 0.021). The one mechanism that needs a wider offset, a dip,
+        // searches it with its position (`dip_cycles`).
         self.base_pred = self.predict_dense_aligned(&dense);
         Ok((e / nc.max(1) as f64).sqrt())
     }
@@ -880,13 +862,9 @@ fn fit_space(m: &Mechanism, alpha: f64) -> Option<FitSpace> {
 /// (relative train speed) and time offset, s, about the baseline's; and its evaluations
 /// (resamplings, no forward run).
 const ALIGN_RATIO: f64 = 1.5e-3;
-/// The narrow offset window is under half the short wave's 1.8 ms period; the wide one (the
-/// baseline's re-anchoring, `Context::correct`) covers a strong mechanism's pull on the
-/// envelope alignment (2.7 ms for a 1.5 mm, 0.4 m dip: dipped_joint_c), searched on a grid
-/// of ALIGN_GRID_MS (ms).
+/// The offset window is a third of the short wave's 1.8 ms period, so that a fit cannot trade
+/// a cycle of offset against a position.
 const ALIGN_OFFSET_S: f64 = 6e-4;
-const ALIGN_WIDE_S: f64 = 4e-3;
-const ALIGN_GRID_MS: f64 = 0.1;
 const ALIGN_EVALS: usize = 80;
 
 /// Fitted hypotheses re-evaluated at the REFERENCE resolution before the verdict.
@@ -1778,19 +1756,21 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
     Ok((fitted, m, v, n + scanned, ctx.offset))
 }
 
-/// Short-wave cycles of offset a dipped-joint fit is tried at, each way.
-const DIP_CYCLES: i32 = 2;
+/// Offsets a fitted dipped joint is tried at: DIP_CYCLES half periods of the short wave each
+/// way (a half period, 0.9 ms, is under the 1.2 ms width of a prediction's own offset window,
+/// so the tries cover +-4.2 ms without a gap).
+const DIP_CYCLES: i32 = 4;
 
-/// A dip's position and the time offset trade against each other: moving the offset by one
-/// period of the scenario's shortest irregularity harmonic (0.04 m, 1.8 ms at 80 km/h) and
-/// the dip by the distance the train covers in it leaves both the short-wave response and
-/// the dip's own response where they were, and only the quasi-static passages move. When the
-/// baseline's offset is a cycle off (a strong dip pulls it: dipped_joint_c, 1.5 mm, 0.4 m,
-/// 2.7 ms; the baseline alone prefers the wrong cycle), the fit compensates with the dip's
-/// position and stops there. So the fitted dip is tried at +-1 and +-2 cycles (the
-/// predictions aligned about the moved offset), and from the best of them, if better, the fit
-/// runs again. Returns the better (mechanism, misfit, weighted misfit, anchor), if any, and
-/// the forward runs used.
+/// A dip's position and the time offset trade against each other: moving the offset by delta
+/// and the dip by the distance the train covers in delta leaves the dip's own response where
+/// it was; the quasi-static passages and the short-wave response (0.04 m, 1.8 ms at 80 km/h)
+/// move. When the offset of `align` is off (a strong dip pulls it: dipped_joint_c, 1.5 mm,
+/// 0.4 m, 2.7 ms early), the fit compensates with the dip's position and stops there
+/// (23.443 m for 23.4 m). So the fitted dip is tried at offsets of +-1 to +-DIP_CYCLES half
+/// periods with the position moved to match (the predictions aligned about the moved offset,
+/// the hypothesis' anchor), and from the best of them, if better, the fit runs again.
+/// Returns the better (mechanism, misfit, weighted misfit, anchor), if any, and the forward
+/// runs used.
 #[allow(clippy::type_complexity)]
 fn dip_cycles(
     ctx: &Context,
@@ -1827,7 +1807,7 @@ fn dip_cycles(
     let tries: Vec<(f64, Mechanism, (f64, f64))> = ks
         .par_iter()
         .map(|&k| {
-            let d = k as f64 * period;
+            let d = 0.5 * k as f64 * period;
             let mech = Mechanism::DippedJoint {
                 x_m: x_m - ctx.speed * d,
                 depth_m,
