@@ -603,8 +603,8 @@ impl<'a> Context<'a> {
         // a 350 Hz sleeper accelerometer resonance: 0.76 ms off, fitted zeta 0.31 for 0.08);
         // and a wide window per prediction let the fits trade a short-wave cycle of offset
         // (1.8 ms) against 4 cm of a wheel flat's contact point and stop there (wheel_flat_a:
-        // misfit 0.13 against 0.021). The one mechanism that needs a wider offset, a dip,
-        // searches it with its position (`dip_cycles`).
+        // misfit 0.13 against 0.021). The mechanisms that need a wider offset, dips and
+        // wheel flats, search it with their position (`position_cycles`).
         self.base_pred = self.predict_dense_aligned(&dense);
         Ok((e / nc.max(1) as f64).sqrt())
     }
@@ -1746,8 +1746,8 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
         .map(|s| s.1)
         .unwrap_or(f64::NAN);
     let fitted = (fs.build)(&x);
-    if let Mechanism::DippedJoint { .. } = fitted {
-        let (best, n2) = dip_cycles(ctx, &fitted, (m, v))?;
+    if let Mechanism::DippedJoint { .. } | Mechanism::WheelFlat { .. } = fitted {
+        let (best, n2) = position_cycles(ctx, &fitted, (m, v))?;
         if let Some((mech, m2, v2, anchor)) = best {
             return Ok((mech, m2, v2, n + scanned + n2, anchor));
         }
@@ -1756,35 +1756,35 @@ fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64
     Ok((fitted, m, v, n + scanned, ctx.offset))
 }
 
-/// Offsets a fitted dipped joint is tried at: DIP_CYCLES half periods of the short wave each
-/// way (a half period, 0.9 ms, is under the 1.2 ms width of a prediction's own offset window,
-/// so the tries cover +-4.2 ms without a gap).
-const DIP_CYCLES: i32 = 4;
+/// Offsets a fitted dipped joint or wheel flat is tried at: OFFSET_TRIES half periods of the
+/// short wave each way (a half period, 0.9 ms, is under the 1.2 ms width of a prediction's own
+/// offset window, so the tries cover +-4.2 ms without a gap).
+const OFFSET_TRIES: i32 = 4;
 
-/// A dip's position and the time offset trade against each other: moving the offset by delta
-/// and the dip by the distance the train covers in delta leaves the dip's own response where
-/// it was; the quasi-static passages and the short-wave response (0.04 m, 1.8 ms at 80 km/h)
-/// move. When the offset of `align` is off (a strong dip pulls it: dipped_joint_c, 1.5 mm,
-/// 0.4 m, 2.7 ms early), the fit compensates with the dip's position and stops there
-/// (23.443 m for 23.4 m). So the fitted dip is tried at offsets of +-1 to +-DIP_CYCLES half
-/// periods with the position moved to match (the predictions aligned about the moved offset,
+/// A dip's (or a wheel flat's first contact) position and the time offset trade against each
+/// other: moving the offset by delta and the defect by the distance the train covers in delta
+/// leaves the defect's own response where it was; the quasi-static passages and the
+/// short-wave response (0.04 m, 1.8 ms at 80 km/h) move. When the offset of `align` is off (a
+/// strong defect pulls it: dipped_joint_c, 1.5 mm, 0.4 m, 2.7 ms early; a fresh 65 mm flat on
+/// wheel 2, 1.5 ms late), the fit compensates with the position and stops there (23.443 m for
+/// 23.4 m; misfit 0.42 at the right flat against 0.020 at the true offset). So the fitted
+/// defect is tried at offsets of +-1 to +-OFFSET_TRIES half periods with the position moved
+/// to match (the predictions aligned about the moved offset,
 /// the hypothesis' anchor), and from the best of them, if better, the fit runs again.
 /// Returns the better (mechanism, misfit, weighted misfit, anchor), if any, and the forward
 /// runs used.
 #[allow(clippy::type_complexity)]
-fn dip_cycles(
+fn position_cycles(
     ctx: &Context,
     fitted: &Mechanism,
     (m, v): (f64, f64),
 ) -> Result<(Option<(Mechanism, f64, f64, f64)>, usize)> {
-    let Mechanism::DippedJoint {
-        x_m,
-        depth_m,
-        length_m,
-    } = *fitted
-    else {
+    if !matches!(
+        fitted,
+        Mechanism::DippedJoint { .. } | Mechanism::WheelFlat { .. }
+    ) {
         return Ok((None, 0));
-    };
+    }
     let Some(lambda) = ctx
         .sc
         .irregularity
@@ -1803,16 +1803,12 @@ fn dip_cycles(
             Err(_) => (f64::MAX, f64::MAX),
         }
     };
-    let ks: Vec<i32> = (-DIP_CYCLES..=DIP_CYCLES).filter(|k| *k != 0).collect();
+    let ks: Vec<i32> = (-OFFSET_TRIES..=OFFSET_TRIES).filter(|k| *k != 0).collect();
     let tries: Vec<(f64, Mechanism, (f64, f64))> = ks
         .par_iter()
         .map(|&k| {
             let d = 0.5 * k as f64 * period;
-            let mech = Mechanism::DippedJoint {
-                x_m: x_m - ctx.speed * d,
-                depth_m,
-                length_m,
-            };
+            let mech = shifted(fitted, -ctx.speed * d);
             let r = eval_at(&mech, ctx.offset + d);
             (ctx.offset + d, mech, r)
         })
@@ -1844,7 +1840,7 @@ fn dip_cycles(
         .expect("the start point is in the list");
     if std::env::var("DIAGNOSE_DEBUG").is_ok() {
         eprintln!(
-            "dip cycles: {:?} misfit {m:.4} -> {:?} misfit {:.4} at offset {:+.2} ms",
+            "offset tries: {:?} misfit {m:.4} -> {:?} misfit {:.4} at offset {:+.2} ms",
             fitted,
             b.0,
             b.1,
