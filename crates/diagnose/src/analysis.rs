@@ -1624,7 +1624,8 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
 
 /// Fits one mechanism from its probe: Nelder-Mead over its continuous parameters, or
 /// enumeration of the held sleepers for the rail-end constraint. The objective is the
-/// weighted misfit; returns (mechanism, misfit, weighted misfit, forward runs).
+/// weighted misfit; returns (mechanism, misfit, weighted misfit, forward runs, the offset
+/// its predictions are aligned about).
 fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64, usize, f64)> {
     let eval = |m: &Mechanism| -> (f64, f64) {
         match ctx.predict(m) {
@@ -1769,8 +1770,8 @@ const OFFSET_TRIES: i32 = 4;
 /// wheel 2, 1.5 ms late), the fit compensates with the position and stops there (23.443 m for
 /// 23.4 m; misfit 0.42 at the right flat against 0.020 at the true offset). So the fitted
 /// defect is tried at offsets of +-1 to +-OFFSET_TRIES half periods with the position moved
-/// to match (the predictions aligned about the moved offset,
-/// the hypothesis' anchor), and from the best of them, if better, the fit runs again.
+/// to match (the predictions aligned about the moved offset, the hypothesis' anchor), and
+/// from the best of them, if better, the fit runs again.
 /// Returns the better (mechanism, misfit, weighted misfit, anchor), if any, and the forward
 /// runs used.
 #[allow(clippy::type_complexity)]
