@@ -51,9 +51,9 @@ fn main() {
         let p = ctx.predict(&mech).unwrap();
         show(&format!("RUN+corr {} {}", m[0], m[1]), &p);
         if std::env::var("EVALM_FINE").is_ok() {
-            let p = ctx.predict_at(&mech, &REFERENCE).unwrap();
+            let p = ctx.predict_at(&mech, &REFERENCE, ctx.offset).unwrap();
             show(&format!("REFERENCE {} {}", m[0], m[1]), &p);
-            let p = ctx.predict_at(&mech, &CASE).unwrap();
+            let p = ctx.predict_at(&mech, &CASE, ctx.offset).unwrap();
             show(&format!("CASE {} {}", m[0], m[1]), &p);
         }
     }

@@ -69,9 +69,6 @@ pub struct Context<'a> {
     pub lam: Vec<f64>,
     /// Channel weights of the signature ranking (mean 1; all 1 until `correct`).
     pub rank_w: Vec<f64>,
-    /// Whether every prediction is re-aligned with the recording (`predict_dense_aligned`);
-    /// on after `align`, off only for experiments.
-    pub realign: bool,
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -257,7 +254,6 @@ impl<'a> Context<'a> {
             floor: vec![],
             lam: vec![],
             rank_w: vec![],
-            realign: true,
         };
         ctx.lam = vec![1.0; rec.columns.len()];
         ctx.rank_w = vec![1.0; rec.columns.len()];
@@ -350,9 +346,6 @@ impl<'a> Context<'a> {
 
     /// `predict_dense_aligned` about the offset `anchor` instead of the baseline's.
     fn predict_dense_aligned_at(&self, dense: &[Vec<f64>], anchor: f64) -> Vec<Vec<f64>> {
-        if !self.realign {
-            return self.predict_dense_at(dense, anchor);
-        }
         let (tc, x) = self.best_alignment(dense, anchor);
         self.predict_dense_warped(dense, anchor + x[1] * 1e-3, 1.0 + x[0] * ALIGN_RATIO, tc)
     }
@@ -385,24 +378,17 @@ impl<'a> Context<'a> {
         (tc, x)
     }
 
-    /// The prediction with the mechanism run at the REFERENCE resolution (no correction: the
-    /// baseline's correction brings RUN runs to this level).
-    pub fn predict_reference(&self, mech: &Mechanism) -> Result<Vec<Vec<f64>>> {
-        self.predict_reference_at(mech, self.offset)
-    }
-
-    /// `predict_reference` aligned about the offset `anchor`.
-    pub fn predict_reference_at(&self, mech: &Mechanism, anchor: f64) -> Result<Vec<Vec<f64>>> {
-        let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, &REFERENCE)?;
-        let dense = dense_chains(&sim, self.rec, mech)?;
-        Ok(self.predict_dense_aligned_at(&dense, anchor))
-    }
-
-    /// The prediction with the mechanism run at resolution `fid`, uncorrected.
-    pub fn predict_at(&self, mech: &Mechanism, fid: &Fidelity) -> Result<Vec<Vec<f64>>> {
+    /// The prediction with the mechanism run at resolution `fid` (uncorrected: at REFERENCE,
+    /// the level the baseline's correction brings RUN runs to), aligned about `anchor`.
+    pub fn predict_at(
+        &self,
+        mech: &Mechanism,
+        fid: &Fidelity,
+        anchor: f64,
+    ) -> Result<Vec<Vec<f64>>> {
         let sim = simulate(self.sc, self.speed, mech, &self.rec.sensors, fid)?;
         let dense = dense_chains(&sim, self.rec, mech)?;
-        Ok(self.predict_dense_aligned(&dense))
+        Ok(self.predict_dense_aligned_at(&dense, anchor))
     }
 
     /// Predictions for a mechanism (a fresh forward run unless only a sensor changes).
@@ -1558,7 +1544,7 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     let refined: Vec<Result<(usize, f64, f64)>> = order
         .par_iter()
         .map(|&i| {
-            let p = ctx.predict_reference_at(&hyps[i].mech, hyps[i].anchor)?;
+            let p = ctx.predict_at(&hyps[i].mech, &REFERENCE, hyps[i].anchor)?;
             Ok((i, ctx.misfit(&p).0, ctx.misfit_weighted(&p)))
         })
         .collect();
@@ -1598,7 +1584,7 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     });
     let explained_pred = match verdict.0 {
         Mechanism::None | Mechanism::SensorResonance { .. } => ctx.predict(&verdict.0)?,
-        _ => ctx.predict_reference_at(&verdict.0, anchor)?,
+        _ => ctx.predict_at(&verdict.0, &REFERENCE, anchor)?,
     };
     Ok(Diagnosis {
         verdict: Verdict {
@@ -1626,13 +1612,17 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
 /// enumeration of the held sleepers for the rail-end constraint. The objective is the
 /// weighted misfit; returns (mechanism, misfit, weighted misfit, forward runs, the offset
 /// its predictions are aligned about).
+/// (misfit, weighted misfit) of a mechanism's prediction aligned about `anchor`; a failed
+/// forward run scores worst.
+fn eval_at(ctx: &Context, m: &Mechanism, anchor: f64) -> (f64, f64) {
+    match ctx.predict_anchored(m, anchor) {
+        Ok(p) => (ctx.misfit(&p).0, ctx.misfit_weighted(&p)),
+        Err(_) => (f64::MAX, f64::MAX),
+    }
+}
+
 fn fit(ctx: &Context, m0: &Mechanism, alpha: f64) -> Result<(Mechanism, f64, f64, usize, f64)> {
-    let eval = |m: &Mechanism| -> (f64, f64) {
-        match ctx.predict(m) {
-            Ok(p) => (ctx.misfit(&p).0, ctx.misfit_weighted(&p)),
-            Err(_) => (f64::MAX, f64::MAX),
-        }
-    };
+    let eval = |m: &Mechanism| eval_at(ctx, m, ctx.offset);
     if let Mechanism::RailEndConstraint { .. } = m0 {
         let sp = ctx.sc.track.sleeper_spacing;
         let list: Vec<f64> = (4..=18).map(|n| n as f64 * sp).collect();
@@ -1780,12 +1770,6 @@ fn position_cycles(
     fitted: &Mechanism,
     (m, v): (f64, f64),
 ) -> Result<(Option<(Mechanism, f64, f64, f64)>, usize)> {
-    if !matches!(
-        fitted,
-        Mechanism::DippedJoint { .. } | Mechanism::WheelFlat { .. }
-    ) {
-        return Ok((None, 0));
-    }
     let Some(lambda) = ctx
         .sc
         .irregularity
@@ -1798,19 +1782,13 @@ fn position_cycles(
         return Ok((None, 0));
     };
     let period = lambda / ctx.speed;
-    let eval_at = |mech: &Mechanism, anchor: f64| -> (f64, f64) {
-        match ctx.predict_anchored(mech, anchor) {
-            Ok(p) => (ctx.misfit(&p).0, ctx.misfit_weighted(&p)),
-            Err(_) => (f64::MAX, f64::MAX),
-        }
-    };
     let ks: Vec<i32> = (-OFFSET_TRIES..=OFFSET_TRIES).filter(|k| *k != 0).collect();
     let tries: Vec<(f64, Mechanism, (f64, f64))> = ks
         .par_iter()
         .map(|&k| {
             let d = 0.5 * k as f64 * period;
             let mech = shifted(fitted, -ctx.speed * d);
-            let r = eval_at(&mech, ctx.offset + d);
+            let r = eval_at(ctx, &mech, ctx.offset + d);
             (ctx.offset + d, mech, r)
         })
         .collect();
@@ -1829,7 +1807,7 @@ fn position_cycles(
     };
     let mut f = |x: &[f64]| {
         let mech = (fs.build)(x);
-        let (a, b) = eval_at(&mech, anchor);
+        let (a, b) = eval_at(ctx, &mech, anchor);
         seen.push((mech, a, b));
         b
     };
