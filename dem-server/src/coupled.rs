@@ -55,8 +55,16 @@ pub fn connect(
         sc.coupling.slice_thickness,
         &token,
     );
+    let rate = if side.substeps > 1 {
+        format!(
+            ", {} DEM steps of {:e} s per exchange",
+            side.substeps, side.dem_dt
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "dem: {} disks, {} bodies, dt {:e} s; connecting to {addr}",
+        "dem: {} disks, {} bodies, dt {:e} s{rate}; connecting to {addr}",
         side.world.disks.len(),
         side.world.bodies.len(),
         side.dt

@@ -25,8 +25,20 @@ pub fn run(out: &Path) -> anyhow::Result<u8> {
             Box::new(cases::coupled_energy_drift),
         ),
         (
+            "multirate_static_block_reaction",
+            Box::new(cases::multirate_static_block_reaction),
+        ),
+        (
+            "multirate_energy_drift",
+            Box::new(cases::multirate_energy_drift),
+        ),
+        (
             "restart_bit_identical",
             Box::new(|| cases::restart_bit_identical(root)),
+        ),
+        (
+            "multirate_restart_bit_identical",
+            Box::new(|| cases::multirate_restart_bit_identical(root)),
         ),
     ];
     if cases::have_python() {

@@ -40,7 +40,7 @@ fn restart_bit_identical() {
 #[test]
 fn coupled_energy_drift() {
     assert_pass(cases::coupled_energy_drift().unwrap());
-    let open = cases::energy_drift(false).unwrap();
+    let open = cases::energy_drift(false, 1).unwrap().max;
     println!("control (absorbing boundaries, damping): {open}");
     assert!(open > 0.05, "{open}");
 }
@@ -48,6 +48,16 @@ fn coupled_energy_drift() {
 #[test]
 fn static_block_reaction() {
     assert_pass(cases::static_block_reaction().unwrap());
+}
+
+/// Multi-rate coupling (FDM at k x the DEM's step): statics and energy as above. The energy
+/// measure can fail: a window of DEM steps starting at t_n instead of centred on it (centred
+/// on t_n + dt_FDM / 2) drifted 9 % with 10 DEM steps per FDM step.
+#[test]
+fn multirate_cases() {
+    assert_pass(cases::multirate_static_block_reaction().unwrap());
+    assert_pass(cases::multirate_energy_drift().unwrap());
+    assert_pass(cases::multirate_restart_bit_identical(&root()).unwrap());
 }
 
 #[test]

@@ -120,7 +120,22 @@ pub fn tcp_equals_in_process(root: &Path) -> R<Case> {
 /// `restart_bit_identical`: the quick scenario (0.04 s) with a checkpoint at half the run,
 /// restarted from it with fresh sides; every later history row against the uninterrupted run.
 pub fn restart_bit_identical(root: &Path) -> R<Case> {
-    let sc = quick_scenario(root, 0.04)?;
+    restart_identical(root, 1)
+}
+
+/// `multirate_restart_bit_identical`: the same with 3 DEM steps per FDM step (the DEM at a
+/// third of the quick scenario's step): the checkpoint falls inside the DEM's lagging
+/// window of exchanges (DEM step 3 n - 1 at exchange n).
+pub fn multirate_restart_bit_identical(root: &Path) -> R<Case> {
+    restart_identical(root, 3)
+}
+
+fn restart_identical(root: &Path, k: u64) -> R<Case> {
+    let mut sc = quick_scenario(root, 0.04)?;
+    if k > 1 {
+        sc.dem.run.dt = sc.fdm_dt() / k as f64;
+        sc.coupling.dem_substeps = k;
+    }
     let n = sc.steps();
     let half = n / 2;
     let full = Schedule {
@@ -145,13 +160,21 @@ pub fn restart_bit_identical(root: &Path) -> R<Case> {
     a?;
     b?;
     let diff = rows_diff(&f1.rows, &f2.rows).max(rows_diff(&d1.rows, &d2.rows));
+    let (name, how) = if k == 1 {
+        ("restart_bit_identical", String::new())
+    } else {
+        (
+            "multirate_restart_bit_identical",
+            format!(", {k} DEM steps per FDM step"),
+        )
+    };
     Ok(Case::absolute(
-        "restart_bit_identical",
+        name,
         diff,
         0.0,
         0.0,
         "-",
-        "uninterrupted run of the same scenario (quick.toml, 2000 steps, checkpoint at 1000, both sides)",
+        &format!("uninterrupted run of the same scenario (quick.toml, 2000 steps, checkpoint at 1000, both sides{how})"),
     ))
 }
 
@@ -216,9 +239,28 @@ disks = [{disks}]
     Ok(sc)
 }
 
+/// Multi-rate coupling (`coupling.dem_substeps` = k): the FDM steps at k times the DEM's dt.
+pub fn multirate(sc: &mut CoupledScenario, k: u64) {
+    sc.fdm.solver.dt = Some(k as f64 * sc.dem.run.dt);
+    sc.coupling.dem_substeps = k;
+}
+
 /// `static_block_reaction`: total vertical force the FDM receives at equilibrium / W.
 pub fn static_block_reaction() -> R<Case> {
-    let sc = block_scenario(2e-5, 0.3, 7800.0, 0.7)?;
+    block_reaction(1)
+}
+
+/// `multirate_static_block_reaction`: the same with 5 DEM steps per FDM step (the FDM
+/// receives the mean force of the 5).
+pub fn multirate_static_block_reaction() -> R<Case> {
+    block_reaction(5)
+}
+
+fn block_reaction(k: u64) -> R<Case> {
+    // the FDM's stable step here is 4.4e-5 s (Rayleigh damping 0.2 at 30 Hz)
+    let dt = if k == 1 { 2e-5 } else { 4e-5 / k as f64 };
+    let mut sc = block_scenario(dt, 0.3, 7800.0, 0.7)?;
+    multirate(&mut sc, k);
     let (f, d) = in_process(&sc, &sc.schedule())?;
     let b = d.world.bodies.mass.len() - 1;
     let w = d.world.bodies.mass[b] * 9.81;
@@ -226,13 +268,21 @@ pub fn static_block_reaction() -> R<Case> {
     let last: Vec<f64> = f.rows.iter().rev().take(20).map(|r| r.1[fy_col]).collect();
     let fy = last.iter().sum::<f64>() / last.len() as f64;
     let value = -fy * sc.coupling.slice_thickness / w;
+    let (name, how) = if k == 1 {
+        ("static_block_reaction", String::new())
+    } else {
+        (
+            "multirate_static_block_reaction",
+            format!(" ({k} DEM steps per FDM step)"),
+        )
+    };
     Ok(Case::relative(
-        "static_block_reaction",
+        name,
         value,
         1.0,
         0.005,
         "-",
-        "statics: a block at rest transmits its weight W = m g (mass from the DEM clump); mean of the last 20 rows of a 0.3 s run",
+        &format!("statics: a block at rest transmits its weight W = m g (mass from the DEM clump); mean of the last 20 rows of a 0.3 s run{how}"),
     ))
 }
 
@@ -540,6 +590,8 @@ struct EnergyDem {
     kn: f64,
     g: f64,
     e: Vec<f64>,
+    /// Per exchange: no interface contact in any of its DEM steps.
+    free: Vec<bool>,
 }
 
 impl crate::DemSide for EnergyDem {
@@ -562,11 +614,11 @@ impl crate::DemSide for EnergyDem {
         let pe: f64 = (0..b.len()).map(|i| b.mass[i] * self.g * b.pos[i][1]).sum();
         let spring: f64 = self
             .inner
-            .interface_contacts()
-            .iter()
+            .step_contacts()
             .map(|c| (c.force[0].powi(2) + c.force[1].powi(2)) / (2.0 * self.kn))
             .sum();
         self.e.push(w.kinetic_energy() + pe + spring);
+        self.free.push(self.inner.interface_contacts().is_empty());
         Ok(())
     }
     fn interface_contacts(&self) -> Vec<crate::SegmentContact> {
@@ -586,7 +638,7 @@ impl crate::DemSide for EnergyDem {
 /// FDM kinetic + strain times the slice thickness, interface springs) / the block's initial
 /// energy above the first-contact level (m g h).
 pub fn coupled_energy_drift() -> R<Case> {
-    let drift = energy_drift(true)?;
+    let drift = energy_drift(true, 1)?.max;
     Ok(Case::absolute(
         "coupled_energy_drift",
         drift,
@@ -597,13 +649,51 @@ pub fn coupled_energy_drift() -> R<Case> {
     ))
 }
 
-/// The largest relative energy change of the drop test; `closed = false` keeps the FDM's
-/// default absorbing (viscous) boundaries and Rayleigh damping: energy leaves (the control).
-pub fn energy_drift(closed: bool) -> R<f64> {
-    let dt = 5e-6;
-    let steps = 20_000u64;
+/// `multirate_energy_drift`: the drop test of `coupled_energy_drift` with 9 DEM steps per
+/// FDM step (the DEM's window centred on the FDM's step, the walls moving at the received
+/// velocity, the FDM receiving the mean force), measured where the block is off the
+/// interface after its first impact (the sides exchange no energy there, so the time
+/// between the DEM's and the FDM's states does not enter). The coupling's energy error is
+/// first order in the exchange step, multi-rate or not: measured 2026-12-15, 1.16e-2 with
+/// k = 9 against 1.29e-2 for one DEM step per FDM step at the same 4.5e-5 s and 1.3e-3 at
+/// 5e-6 s. Tolerance 1.5e-2.
+pub fn multirate_energy_drift() -> R<Case> {
+    let drift = energy_drift(true, 9)?.free;
+    if drift.is_nan() {
+        return Err("the drop test's block never left the interface after its impact".into());
+    }
+    Ok(Case::absolute(
+        "multirate_energy_drift",
+        drift,
+        0.0,
+        0.015,
+        "-",
+        "conservation of energy: the undamped closed drop test of coupled_energy_drift, FDM at 9 x the DEM's 5e-6 s, block off the interface after the impact",
+    ))
+}
+
+/// Energy change of the drop test over the block's initial m g h.
+pub struct EnergyDrift {
+    /// Largest over all exchanges.
+    pub max: f64,
+    /// Largest over the exchanges after the first impact with no interface contact (NaN
+    /// when the block never leaves the interface).
+    pub free: f64,
+}
+
+/// The largest relative energy change of the drop test with `k` DEM steps per FDM step;
+/// `closed = false` keeps the FDM's default absorbing (viscous) boundaries and Rayleigh
+/// damping: energy leaves (the control).
+pub fn energy_drift(closed: bool, k: u64) -> R<EnergyDrift> {
+    energy_drift_dt(closed, k, 5e-6)
+}
+
+/// [`energy_drift`] with the DEM at `dt` (the FDM at `k` dt), 0.1 s.
+pub fn energy_drift_dt(closed: bool, k: u64, dt: f64) -> R<EnergyDrift> {
+    let steps = (0.1 / dt).round() as u64;
     let h = 0.005;
     let mut sc = block_scenario(dt, steps as f64 * dt, 7800.0, 0.0)?;
+    multirate(&mut sc, k);
     if closed {
         sc.fdm.damping.ratio = 0.0;
         sc.fdm.boundaries.bottom = "fixed".into();
@@ -625,6 +715,7 @@ pub fn energy_drift(closed: bool) -> R<f64> {
         kn: sc.coupling.kn,
         g: 9.81,
         e: Vec::new(),
+        free: Vec::new(),
     };
     let e0_fdm = f.energy();
     let (cf, cd) = cfgs(&sc, &f.inner, &d.inner);
@@ -642,7 +733,19 @@ pub fn energy_drift(closed: bool) -> R<f64> {
     let scale = m * 9.81 * h;
     let total: Vec<f64> = f.e.iter().zip(&d.e).map(|(a, b)| a * t + b).collect();
     let e0 = e0_fdm * t + d.e[0];
-    Ok(total.iter().map(|e| (e - e0).abs()).fold(0.0, f64::max) / scale)
+    let drift = |e: &f64| (e - e0).abs() / scale;
+    let first = d.free.iter().position(|f| !f).unwrap_or(d.free.len());
+    let free = total
+        .iter()
+        .zip(&d.free)
+        .skip(first)
+        .filter(|(_, f)| **f)
+        .map(|(e, _)| drift(e))
+        .fold(f64::NAN, f64::max);
+    Ok(EnergyDrift {
+        max: total.iter().map(drift).fold(0.0, f64::max),
+        free,
+    })
 }
 
 /// Timings of a coupled run over loopback TCP (both sides in this process, on two threads,

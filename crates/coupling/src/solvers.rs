@@ -131,6 +131,18 @@ pub struct CouplingSection {
     /// DEM clump whose displacement is recorded as `sleeper_uy`.
     #[serde(default)]
     pub sleeper: Option<String>,
+    /// DEM steps per exchange (multi-rate coupling, default 1: the paper's loop, one DEM
+    /// step per FDM step). With k > 1 the FDM steps at `fdm.solver.dt` = k `dem.run.dt`; the
+    /// DEM moves the interface walls at the received velocities through its k steps and
+    /// returns the mean of their wall forces (the impulse over the FDM step). The FDM's
+    /// stable step is tens of times the DEM's on the paper's track, and its cost per step
+    /// is the DEM's (docs/physics.md, "Multi-rate coupling").
+    #[serde(default = "d_substeps")]
+    pub dem_substeps: u64,
+}
+
+fn d_substeps() -> u64 {
+    1
 }
 
 fn d_top() -> String {
@@ -255,6 +267,32 @@ impl CoupledScenario {
                 "fdm.solver.dt",
                 "required in a coupled scenario (the same dt as dem.run.dt)".into(),
             ));
+        }
+        if c.dem_substeps.is_multiple_of(2) {
+            return Err(bad(
+                "coupling.dem_substeps",
+                format!(
+                    "must be odd (the DEM's steps of an exchange are centred on the FDM's), got {}",
+                    c.dem_substeps
+                ),
+            ));
+        }
+        if c.dem_substeps > 1 {
+            // the handshake compares the FDM's dt with the DEM's exchange step bit for bit;
+            // k x dem.run.dt must be that step to rounding
+            let (fdt, ddt) = (self.fdm_dt(), self.dem.run.dt);
+            let k = c.dem_substeps as f64;
+            let off = (k * ddt - fdt).abs();
+            if off.is_nan() || off > 1e-9 * fdt {
+                return Err(bad(
+                    "coupling.dem_substeps",
+                    format!(
+                        "{} DEM steps of dem.run.dt = {ddt:e} s make {:e} s, not fdm.solver.dt = {fdt:e} s",
+                        c.dem_substeps,
+                        k * ddt
+                    ),
+                ));
+            }
         }
         if let Some(w) = &self.wheel {
             pos("wheel.spread", w.spread)?;
@@ -868,8 +906,21 @@ pub struct DemCoupled {
     pub world: DemWorld,
     pub pipe: DemPipeline,
     pub params: StepParams,
+    /// The exchange step (s): the FDM's, stated in the hello; `substeps` x `dem_dt`.
     pub dt: f64,
+    /// The DEM's own step (s).
+    pub dem_dt: f64,
+    /// DEM steps per exchange (`coupling.dem_substeps`).
+    pub substeps: u64,
+    /// DEM steps done (`substeps` per exchange).
     pub steps: u64,
+    /// The interface contacts of the last exchange, forces divided by the number of its DEM
+    /// steps (their mean); unused with one substep.
+    exchange_contacts: Vec<SegmentContact>,
+    /// The interface walls' ends and end velocities as received for the current exchange
+    /// (multi-rate: the walls are placed at x_n + (t - t_n) v in each DEM step).
+    wall_base: Vec<[[f64; 2]; 2]>,
+    wall_vel: Vec<[[f64; 2]; 2]>,
     /// First interface wall id; the walls are contiguous.
     first_wall: u32,
     n_walls: u32,
@@ -887,9 +938,12 @@ pub struct DemCoupled {
     moments: Vec<usize>,
     /// History channels (names, units), in the order of the rows.
     pub channels: Vec<(String, String)>,
+    /// DEM steps between history rows and snapshots (the scenario's exchange steps times
+    /// `substeps`: both sides write at the same times).
     history_every: u64,
     snapshot_every: u64,
     out: Option<Outputs>,
+    /// History rows: (DEM step, values).
     pub rows: Vec<Row>,
     pub store: Store<DemState>,
     /// Where checkpoints are written and read (None: memory only).
@@ -995,12 +1049,20 @@ impl DemCoupled {
             .map(|s| (s.body, m.world.bodies.pos[s.body]))
             .collect();
         let outputs = Outputs::new(out, "dem", &channels, c.snapshot_every > 0)?;
+        let k = c.dem_substeps.max(1);
         let s = DemCoupled {
             world: m.world,
             pipe,
             params: m.params,
-            dt: d.run.dt,
+            // with substeps the scenario's check holds k x dem dt = fdm dt to rounding; the
+            // hello must carry the FDM's value bit for bit
+            dt: if k > 1 { sc.fdm_dt() } else { d.run.dt },
+            dem_dt: d.run.dt,
+            substeps: k,
             steps: 0,
+            exchange_contacts: Vec::new(),
+            wall_base: Vec::new(),
+            wall_vel: Vec::new(),
             first_wall: 0,
             n_walls: 0,
             segments: Vec::new(),
@@ -1013,8 +1075,8 @@ impl DemCoupled {
             sensors,
             moments,
             channels,
-            history_every: c.history_every,
-            snapshot_every: c.snapshot_every,
+            history_every: c.history_every * k,
+            snapshot_every: c.snapshot_every * k,
             out: outputs,
             rows: Vec::new(),
             store: Arc::default(),
@@ -1051,13 +1113,13 @@ impl DemCoupled {
     fn wheel_force(&self) -> f64 {
         self.wheel
             .as_ref()
-            .map(|(_, w)| w.force(self.steps as f64 * self.dt))
+            .map(|(_, w)| w.force(self.steps as f64 * self.dem_dt))
             .unwrap_or(0.0)
     }
 
     fn interface_resultant(&self) -> [f64; 2] {
         let mut f = [0.0; 2];
-        for c in self.interface_contacts() {
+        for c in self.step_contacts() {
             f[0] += c.force[0];
             f[1] += c.force[1];
         }
@@ -1094,7 +1156,7 @@ impl DemCoupled {
         if k.is_multiple_of(self.history_every) {
             let row = self.row();
             if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
-                h.append(k as f64 * self.dt, &row)?;
+                h.append(k as f64 * self.dem_dt, &row)?;
                 // flushed at every row: a killed process leaves a file valid up to its
                 // last completed output step (issue 4)
                 h.flush()?;
@@ -1104,10 +1166,10 @@ impl DemCoupled {
         if self.snapshot_every > 0 && k.is_multiple_of(self.snapshot_every) {
             if let Some(o) = self.out.as_mut() {
                 if let Some(s) = o.series.as_mut() {
-                    s.add(k as f64 * self.dt, &disk_piece(&self.world))?;
+                    s.add(k as f64 * self.dem_dt, &disk_piece(&self.world))?;
                 }
                 if let Some(s) = o.contacts.as_mut() {
-                    s.add(k as f64 * self.dt, &contact_piece(&self.world))?;
+                    s.add(k as f64 * self.dem_dt, &contact_piece(&self.world))?;
                 }
             }
         }
@@ -1119,6 +1181,56 @@ impl DemCoupled {
             o.finish()?;
         }
         Ok(())
+    }
+
+    /// The contacts with interface segments of the last DEM step (force on the walls, N).
+    pub fn step_contacts(&self) -> impl Iterator<Item = SegmentContact> + '_ {
+        let (lo, hi) = (self.first_wall, self.first_wall + self.n_walls);
+        self.world
+            .contacts
+            .wall
+            .iter()
+            .filter(move |c| c.wall >= lo && c.wall < hi && (c.f[0] != 0.0 || c.f[1] != 0.0))
+            .map(move |c| SegmentContact {
+                segment: c.wall - lo,
+                point: c.point,
+                force: [-c.f[0], -c.f[1]],
+            })
+    }
+
+    /// One DEM step: the wheel forces at its time, contacts, motion, outputs.
+    fn dem_step(&mut self) -> Result<(), SideError> {
+        if let Some((b, _)) = &self.wheel {
+            let f = self.wheel_force();
+            self.world.set_applied_force(*b, [0.0, -f]);
+        }
+        self.pipe.step(&self.params, &mut self.world)?;
+        self.steps += 1;
+        if self.steps.is_multiple_of(100) {
+            dem::check_finite(&self.world)?;
+        }
+        self.output()?;
+        Ok(())
+    }
+
+    /// Multi-rate: DEM steps the window of an exchange lags the FDM's step by,
+    /// m = (k - 1) / 2 (k odd), so that the window n is centred on t_n.
+    fn lag(&self) -> u64 {
+        (self.substeps - 1) / 2
+    }
+
+    /// Places the interface walls for the DEM step starting `j` DEM steps after t_n
+    /// (j may be negative): x_n + j dt_DEM v, on the line through the received x_n with the
+    /// received velocity.
+    fn place_interface_walls(&mut self, j: i64) {
+        let s = j as f64 * self.dem_dt;
+        for (k, (base, vel)) in self.wall_base.iter().zip(&self.wall_vel).enumerate() {
+            let i = self.first_wall as usize + k;
+            for e in 0..2 {
+                self.world.walls.ends[i][e][0] = base[e][0] + s * vel[e][0];
+                self.world.walls.ends[i][e][1] = base[e][1] + s * vel[e][1];
+            }
+        }
     }
 }
 
@@ -1205,7 +1317,8 @@ pub fn contact_piece(w: &DemWorld) -> record::Piece {
 
 impl DemSide for DemCoupled {
     fn step(&self) -> u64 {
-        self.steps
+        // exchange n's window ends at DEM step (n + 1) k - m
+        (self.steps + self.lag()) / self.substeps
     }
     fn set_up_interface(&mut self, desc: &InterfaceDescription) -> Result<(), SideError> {
         if self.n_walls > 0 {
@@ -1247,33 +1360,47 @@ impl DemSide for DemCoupled {
                 [velocities[a], velocities[b]],
             );
         }
+        if self.substeps > 1 {
+            self.wall_base.clear();
+            self.wall_vel.clear();
+            for s in &self.segments {
+                let (a, b) = (s[0] as usize, s[1] as usize);
+                self.wall_base.push([coords[a], coords[b]]);
+                self.wall_vel.push([velocities[a], velocities[b]]);
+            }
+        }
     }
     fn advance(&mut self) -> Result<(), SideError> {
-        if let Some((b, _)) = &self.wheel {
-            let f = self.wheel_force();
-            self.world.set_applied_force(*b, [0.0, -f]);
+        if self.substeps == 1 {
+            return self.dem_step();
         }
-        self.pipe.step(&self.params, &mut self.world)?;
-        self.steps += 1;
-        if self.steps.is_multiple_of(100) {
-            dem::check_finite(&self.world)?;
+        // multi-rate: the DEM steps of a window centred on the FDM's t_n (t_n - m dt_DEM to
+        // t_n + m dt_DEM, k = 2m + 1 steps; the first window starts at t = 0), the walls on
+        // the line x_n + (t - t_n) v; the FDM gets the mean force, which is the force at
+        // t_n to second order, as the leapfrog wants (a window starting at t_n would be
+        // centred on t_n + dt_FDM / 2: measured energy drift 9 % with k = 10)
+        let (k, m) = (self.substeps, self.lag());
+        let n = self.step();
+        let end = (n + 1) * k - m;
+        let count = end - self.steps;
+        let scale = 1.0 / count as f64;
+        let mut acc = Vec::new();
+        while self.steps < end {
+            self.place_interface_walls(self.steps as i64 - (n * k) as i64);
+            self.dem_step()?;
+            acc.extend(self.step_contacts().map(|mut c| {
+                c.force = [c.force[0] * scale, c.force[1] * scale];
+                c
+            }));
         }
-        self.output()?;
+        self.exchange_contacts = acc;
         Ok(())
     }
     fn interface_contacts(&self) -> Vec<SegmentContact> {
-        let (lo, hi) = (self.first_wall, self.first_wall + self.n_walls);
-        self.world
-            .contacts
-            .wall
-            .iter()
-            .filter(|c| c.wall >= lo && c.wall < hi && (c.f[0] != 0.0 || c.f[1] != 0.0))
-            .map(|c| SegmentContact {
-                segment: c.wall - lo,
-                point: c.point,
-                force: [-c.f[0], -c.f[1]],
-            })
-            .collect()
+        if self.substeps == 1 {
+            return self.step_contacts().collect();
+        }
+        self.exchange_contacts.clone()
     }
     fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
         let state = (
@@ -1299,6 +1426,14 @@ impl DemSide for DemCoupled {
             "dem",
             "DEM",
         )?;
+        if !(s + self.lag()).is_multiple_of(self.substeps) {
+            return Err(format!(
+                "DEM checkpoint {tag} is at DEM step {s}, not at the end of an exchange of \
+                 coupling.dem_substeps = {} (was it written with another dem_substeps?)",
+                self.substeps
+            )
+            .into());
+        }
         self.world = w;
         self.pipe = p;
         self.steps = s;

@@ -38,11 +38,13 @@ pub const RAIL_SPACING: f64 = 2.0 * RAIL_R;
 /// Errors of the build.
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
-    #[error("{0}")]
+    // transparent: `{:#}` in the binary would print the message twice
+    #[error(transparent)]
     Scenario(#[from] ScenarioError),
     #[error("ballast bed: {0}")]
     Ballast(#[from] ballast::error::BallastError),
-    #[error("{0}")]
+    // transparent: `{:#}` in the binary would print the message twice
+    #[error(transparent)]
     Load(#[from] LoadError),
     #[error("writing {path}: {source}")]
     Io {
@@ -52,7 +54,8 @@ pub enum BuildError {
     },
     #[error("{path}: the DEM model does not load or run: {msg}")]
     Compiled { path: String, msg: String },
-    #[error("{0}")]
+    // transparent: `{:#}` in the binary would print the message twice
+    #[error(transparent)]
     Meta(#[from] crate::meta::MetaError),
 }
 
@@ -958,17 +961,41 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             Auto::Value(_) => "given".into(),
         }
     ));
+    // multi-rate: the FDM takes one step per `dem_substeps` DEM steps
+    let k = t.time.dem_substeps.max(1);
+    let fdm_dt = k as f64 * dt;
+    if k > 1 {
+        let cap = match t.time.dt {
+            Auto::Auto => t.time.safety * limits.fdm,
+            Auto::Value(_) => limits.fdm,
+        };
+        if fdm_dt > cap {
+            return Err(bad(
+                "track.time.dem_substeps",
+                k as f64,
+                &format!(
+                    "{k} x dt = {fdm_dt:.3e} s is above the FDM's stable step {cap:.3e} s; at most {}",
+                    // the largest odd count within the limit
+                    (((cap / dt).floor() as u64).max(1) - 1) / 2 * 2 + 1
+                ),
+            )
+            .into());
+        }
+        notes.push(format!(
+            "multi-rate: the FDM steps at {fdm_dt:.4e} s, {k} DEM steps per exchange"
+        ));
+    }
     let history_every = match t.time.history_every {
-        Auto::Auto => ((1e-4 / dt).round() as u64).max(1),
+        Auto::Auto => ((1e-4 / fdm_dt).round() as u64).max(1),
         Auto::Value(v) => v as u64,
     };
     let snapshot_every = if t.time.snapshot_interval > 0.0 {
-        ((t.time.snapshot_interval / dt).round() as u64).max(1)
+        ((t.time.snapshot_interval / fdm_dt).round() as u64).max(1)
     } else {
         0
     };
     let dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
-    let fdm_t = fdm_part(sc, caps, dt, x_mid, &mut notes);
+    let fdm_t = fdm_part(sc, caps, fdm_dt, x_mid, &mut notes);
     let thickness = Thickness {
         ballast: t.bed.thickness,
         rail: 1.3,
@@ -995,6 +1022,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             ("history_every", i(history_every)),
             ("snapshot_every", i(snapshot_every)),
             ("sleeper", s(&format!("sleeper_{mid}"))),
+            ("dem_substeps", i(k)),
         ]),
     );
     root.insert("fdm".into(), Value::Table(fdm_t));
@@ -1028,7 +1056,8 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         + t.rail.disks;
     let meta = TrackMeta {
         name: sc.name.clone(),
-        dt,
+        dt: fdm_dt,
+        dem_dt: dt,
         duration,
         history_every: history_every as usize,
         thickness,

@@ -71,8 +71,11 @@ pub struct SurfaceLine {
 pub struct TrackMeta {
     /// Scenario name.
     pub name: String,
-    /// Coupled time step (s).
+    /// Coupled time step (s): the exchange's, the FDM's.
     pub dt: f64,
+    /// The DEM's step (s): `dt` unless multi-rate (`track.time.dem_substeps` > 1).
+    #[serde(default)]
+    pub dem_dt: f64,
     /// Coupled run duration (s).
     pub duration: f64,
     /// Steps between history rows (both sides).
@@ -180,6 +183,7 @@ mod tests {
         let m = TrackMeta {
             name: "t".into(),
             dt: 5e-7,
+            dem_dt: 5e-7,
             duration: 0.1,
             history_every: 20,
             thickness: Thickness {

@@ -271,10 +271,20 @@ pub struct Time {
     /// Coordinated checkpoints every this many steps (0: none).
     #[serde(default)]
     pub checkpoint_every: u64,
+    /// DEM steps per FDM step (multi-rate coupling, `coupling.dem_substeps`; default 1, the
+    /// paper's loop): the FDM steps at `dem_substeps` x dt, which must stay within its own
+    /// stable step (times `safety` with "auto"). `history_every` and `checkpoint_every` then
+    /// count FDM steps.
+    #[serde(default = "d_substeps")]
+    pub dem_substeps: u64,
 }
 
 fn d_safety() -> f64 {
     0.8
+}
+
+fn d_substeps() -> u64 {
+    1
 }
 
 /// `[track.load]`: the wheel-rail forces of the vehicle-track model (section 2.4).
@@ -544,6 +554,13 @@ impl TrackScenario {
             return Err(bad("track.time.safety", tm.safety, "must be in (0, 1]"));
         }
         range("track.time.settle", tm.settle, 0.0, 10.0)?;
+        if !(1..=999).contains(&tm.dem_substeps) || tm.dem_substeps % 2 == 0 {
+            return Err(bad(
+                "track.time.dem_substeps",
+                tm.dem_substeps as f64,
+                "an odd whole number from 1 to 999 (the DEM's steps of an exchange are centred on the FDM's)",
+            ));
+        }
         if let Auto::Value(h) = tm.history_every {
             if !(h >= 1.0 && h.fract() == 0.0) {
                 return Err(bad(

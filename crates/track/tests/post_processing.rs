@@ -18,6 +18,7 @@ fn meta() -> TrackMeta {
     TrackMeta {
         name: "synthetic".into(),
         dt: 5e-6,
+        dem_dt: 5e-6,
         duration: DURATION,
         history_every: 10,
         thickness: Thickness {
