@@ -37,12 +37,32 @@ pub enum ScenarioError {
     Parse(String),
     #[error("{key}: {msg}")]
     Value { key: String, msg: String },
+    // no `#[from]` (which makes the inner error the source): the message already holds the
+    // inner one, and `{:#}` in the binaries would print it twice
     #[error("{}", fdm_text(.0))]
-    Fdm(#[from] fdm::FdmError),
+    Fdm(fdm::FdmError),
     #[error("{}", dem_text(.0))]
-    Dem(#[from] dem::DemError),
+    Dem(dem::DemError),
     #[error("output: {0}")]
-    Record(#[from] record::RecordError),
+    Record(record::RecordError),
+}
+
+impl From<fdm::FdmError> for ScenarioError {
+    fn from(e: fdm::FdmError) -> Self {
+        ScenarioError::Fdm(e)
+    }
+}
+
+impl From<dem::DemError> for ScenarioError {
+    fn from(e: dem::DemError) -> Self {
+        ScenarioError::Dem(e)
+    }
+}
+
+impl From<record::RecordError> for ScenarioError {
+    fn from(e: record::RecordError) -> Self {
+        ScenarioError::Record(e)
+    }
 }
 
 /// True when `msg` starts with a key path (`fasteners[3].rail_disk = ...`, `run.dt ...`).
@@ -131,12 +151,12 @@ pub struct CouplingSection {
     /// DEM clump whose displacement is recorded as `sleeper_uy`.
     #[serde(default)]
     pub sleeper: Option<String>,
-    /// DEM steps per exchange (multi-rate coupling, default 1: the paper's loop, one DEM
-    /// step per FDM step). With k > 1 the FDM steps at `fdm.solver.dt` = k `dem.run.dt`; the
-    /// DEM moves the interface walls at the received velocities through its k steps and
-    /// returns the mean of their wall forces (the impulse over the FDM step). The FDM's
-    /// stable step is tens of times the DEM's on the paper's track, and its cost per step
-    /// is the DEM's (docs/physics.md, "Multi-rate coupling").
+    /// DEM steps per exchange, odd (multi-rate coupling, default 1: the paper's loop, one
+    /// DEM step per FDM step). With k > 1 the FDM steps at `fdm.solver.dt` = k `dem.run.dt`;
+    /// the DEM takes k steps centred on the FDM's time, moving the interface walls at the
+    /// received velocities, and returns the mean of their wall forces. On the paper's track
+    /// the FDM's stable step is 4.7 times the DEM's and its cost per step about the DEM's
+    /// (docs/physics.md, "Multi-rate coupling").
     #[serde(default = "d_substeps")]
     pub dem_substeps: u64,
 }
@@ -386,10 +406,10 @@ pub type Carried = (Vec<f64>, Vec<Vec<f64>>);
 /// Why a server could not start its side of the run.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
-    #[error("{0}")]
-    Scenario(#[source] ScenarioError),
-    #[error("{0}")]
-    Coupling(#[source] crate::CouplingError),
+    #[error(transparent)]
+    Scenario(ScenarioError),
+    #[error(transparent)]
+    Coupling(crate::CouplingError),
 }
 
 /// What both servers settle before building their side (`fdm-server serve`, `dem-server

@@ -6,15 +6,17 @@
 //!   parallel bonds (k_bar A and k_bar I, Eq. 1-3) and, once they exist, fasteners and springs);
 //!   for the paper's track the rail disks set it (about 3.7e-6 s: 11.25 kg on 2 x 1.4e11 N/m);
 //! - dt_FDM is the explicit FDM limit of the built block (`fdm::model::Model::stable_dt`: the
-//!   zone limit reduced for Rayleigh damping and at the viscous-spring boundary points,
-//!   Belytschko and Hughes 1983);
+//!   zone limit reduced for Rayleigh damping, Belytschko and Hughes 1983), the same estimate
+//!   as fdm-server's first check (before the geostatic stage and the viscous boundary; on the
+//!   paper's block 2.03e-5 s, against 1.75e-5 s after them: `safety` covers the difference);
 //! - safety defaults to 0.8. Both sides then run the same dt (the paper's constraint, 2.3).
 //!
 //! `dem::stable_dt` (not the later `dem::critical_dt`, which is larger or equal) because
 //! `dem::scenario::Scenario::build` enforces it. The FDM limit is taken before the geostatic
 //! stage (`fdm::run::critical_dt` runs it: minutes for the paper's block), so the foundation's
-//! modulus law (Eq. 8) is at its floor; at the block's base E is at most about 3 times the
-//! top's, lowering dt_FDM by at most 1.7 times: still 20 times the DEM's for the paper's track.
+//! modulus law (Eq. 8) is at its floor. It matters only for multi-rate coupling
+//! (`track.time.dem_substeps`): with one DEM step per FDM step the DEM's limit, 5.5 times
+//! smaller on the paper's track, sets dt.
 
 use toml::{Table, Value};
 
@@ -42,8 +44,16 @@ pub fn limits(dem_t: &Table, fdm_t: &Table) -> Result<Limits, String> {
     let fdm_sc: fdm::scenario::Scenario = Value::Table(fdm_t.clone())
         .try_into()
         .map_err(|e: toml::de::Error| format!("fdm part: {e}"))?;
+    let damping = (fdm_sc.damping.ratio, fdm_sc.damping.frequency);
     let checked = fdm_sc.check().map_err(|e| format!("fdm part: {e}"))?;
-    let fdm = checked.model().stable_dt();
+    let mut model = checked.model();
+    // the Rayleigh damping as fdm-server's first check sets it (`fdm::run::prepare`): its
+    // stiffness term over-damps the grid's highest mode and cuts the limit 6.6 times on the
+    // paper's block (3 % at 11 Hz: 1.34e-4 -> 2.03e-5 s)
+    if damping.0 > 0.0 {
+        model.damping = fdm::Damping::rayleigh(damping.0, damping.1.unwrap_or(1.0));
+    }
+    let fdm = model.stable_dt();
     Ok(Limits { dem, fdm })
 }
 

@@ -69,6 +69,16 @@ fn bad_values_name_their_key() {
         ),
         ("end_x = 0.6", "end_x = -9.0", "track.load.end_x"),
         ("safety = 0.8", "safety = 1.5", "track.time.safety"),
+        (
+            "checkpoint_every = 0",
+            "checkpoint_every = 0\ndem_substeps = 4",
+            "track.time.dem_substeps",
+        ),
+        (
+            "checkpoint_every = 0",
+            "checkpoint_every = 0\ndem_substeps = 0",
+            "track.time.dem_substeps",
+        ),
     ];
     for (from, to, key) in cases {
         assert!(q.contains(from), "{from}");
@@ -182,4 +192,43 @@ fn hxd1_wheels_at_the_paper_offsets() {
     );
     // the rail-seat support stiffness of the vehicle-track model (pad 1.2e8 in series)
     assert!((1e7..1.2e8).contains(&f.support_k), "{}", f.support_k);
+}
+
+/// Multi-rate coupling: the FDM at k times the DEM's step in the compiled scenario, and a k
+/// beyond the FDM's stable step refused with the largest odd k allowed.
+#[test]
+fn dem_substeps_compile_and_are_bounded() {
+    let q = quick_text().replacen(
+        "checkpoint_every = 0",
+        "checkpoint_every = 0\ndem_substeps = 5",
+        1,
+    );
+    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
+    let dir = std::env::temp_dir().join(format!("track-build-mr-{}", std::process::id()));
+    let b = build(&sc, &dir, false).unwrap();
+    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
+    assert_eq!(cs.coupling.dem_substeps, 5);
+    assert!((cs.fdm_dt() - 5.0 * cs.dem.run.dt).abs() < 1e-9 * cs.fdm_dt());
+    assert_eq!(meta.dt, cs.fdm_dt());
+    assert_eq!(meta.dem_dt, cs.dem.run.dt);
+    // history rows every 1e-4 s of the FDM's step
+    assert_eq!(
+        cs.coupling.history_every,
+        (1e-4 / cs.fdm_dt()).round() as u64
+    );
+    let q = quick_text().replacen(
+        "checkpoint_every = 0",
+        "checkpoint_every = 0\ndem_substeps = 999",
+        1,
+    );
+    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
+    let e = build(&sc, &dir, false).unwrap_err().to_string();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(
+        e.contains("track.time.dem_substeps") && e.contains("at most"),
+        "{e}"
+    );
+    let most: u64 = e.rsplit("at most ").next().unwrap().trim().parse().unwrap();
+    assert!(most % 2 == 1 && most < 999, "{e}");
 }
