@@ -626,6 +626,7 @@ impl DemPipeline {
         let n = d.len();
         let mut new_pairs = std::mem::take(&mut self.scratch_pairs);
         new_pairs.clear();
+        let mut grid: Option<CellGrid> = None;
         if n > 0 {
             // Cells are sized for the small disks only: a few large disks (the paper's 75 mm
             // rail disks among 4 mm ballast disks) would otherwise make every cell hold hundreds
@@ -754,6 +755,14 @@ impl DemPipeline {
             new_pairs.retain(|c| d.body[c.i as usize] != d.body[c.j as usize]);
             new_pairs.sort_unstable_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
             new_pairs.dedup_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
+            grid = Some(CellGrid {
+                lo,
+                h,
+                nx,
+                ny,
+                r_small,
+                big,
+            });
         }
         // contact bond lookup
         let mut cbonds: Vec<(u64, u32)> = world
@@ -860,13 +869,46 @@ impl DemPipeline {
             .contacts
             .force
             .resize(world.contacts.disk.len(), [0.0; 4]);
-        // walls: every disk against every segment
+        // walls: each segment against the disks in the cells its reach covers (the small
+        // disks) and against every large disk; the same set as every disk against every
+        // segment (measured on the paper track: 81,308 disks x 86 walls took most of a 50 ms
+        // rebuild), sorted by (disk, wall) as that loop made it
         let w = &world.walls;
-        let mut new_w: Vec<WallContact> = Vec::new();
-        for k in 0..n {
-            let x = d.pos[k];
-            let r = d.radius[k];
+        let mut cand: Vec<(u32, u32)> = Vec::new();
+        if let Some(g) = &grid {
             for s in 0..w.len() {
+                let [a, b] = w.ends[s];
+                let reach = g.r_small + skin;
+                let (x0, x1) = (
+                    g.cell_x(a[0].min(b[0]) - reach),
+                    g.cell_x(a[0].max(b[0]) + reach),
+                );
+                let (y0, y1) = (
+                    g.cell_y(a[1].min(b[1]) - reach),
+                    g.cell_y(a[1].max(b[1]) + reach),
+                );
+                for cy in y0..=y1 {
+                    for cx in x0..=x1 {
+                        let c = cy * g.nx + cx;
+                        for &k in &self.cells
+                            [self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
+                        {
+                            cand.push((k, s as u32));
+                        }
+                    }
+                }
+                for &k in &g.big {
+                    cand.push((k, s as u32));
+                }
+            }
+            cand.sort_unstable();
+        }
+        let mut new_w: Vec<WallContact> = Vec::new();
+        for &(k, s) in &cand {
+            let (k, s) = (k as usize, s as usize);
+            {
+                let x = d.pos[k];
+                let r = d.radius[k];
                 let (q, _) = law::closest_on_segment(w.ends[s][0], w.ends[s][1], x);
                 let dist2 = (x[0] - q[0]).powi(2) + (x[1] - q[1]).powi(2);
                 if dist2 < (r + skin).powi(2) {
@@ -969,6 +1011,26 @@ impl DemPipeline {
     /// Forces a neighbour-list rebuild at the next step (after moving bodies by hand).
     pub fn invalidate(&mut self) {
         self.ref_disk.clear();
+    }
+}
+
+/// The cell grid of a rebuild (small disks in `cells`, the large ones listed apart).
+struct CellGrid {
+    lo: [f64; 2],
+    h: f64,
+    nx: usize,
+    ny: usize,
+    r_small: f64,
+    big: Vec<u32>,
+}
+
+impl CellGrid {
+    /// Column of x, clamped to the grid (monotonic, so a range maps to a range).
+    fn cell_x(&self, x: f64) -> usize {
+        (((x - self.lo[0]) / self.h).max(0.0) as usize).min(self.nx - 1)
+    }
+    fn cell_y(&self, y: f64) -> usize {
+        (((y - self.lo[1]) / self.h).max(0.0) as usize).min(self.ny - 1)
     }
 }
 

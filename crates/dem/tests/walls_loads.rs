@@ -239,3 +239,80 @@ fn bodies_below_the_freeze_line_are_held() {
     }
     assert!(w2.bodies.pos[0][1] < -0.1 && pipe2.frozen.is_empty());
 }
+
+/// The broad phase finds each wall's near disks through the cell grid (small disks) and a
+/// direct check (large disks): the same (disk, wall) list, in the same order, as every disk
+/// against every segment. Disks of two sizes (the large ones 12 times the small, as rail disks
+/// among ballast disks), walls horizontal, vertical, diagonal, one just outside the disks'
+/// bounding box and one far away.
+#[test]
+fn wall_candidates_equal_the_all_pairs_search() {
+    let mut w = DemWorld::new();
+    let m = w.add_material(Material::ballast()).unwrap();
+    let mut seed: u64 = 12345;
+    let mut rnd = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut disks = Vec::new();
+    for _ in 0..600 {
+        let (x, y) = (rnd(), 0.5 * rnd());
+        disks.push(([x, y], 0.004));
+    }
+    for k in 0..8 {
+        disks.push(([0.06 + 0.12 * k as f64, 0.56], 0.05));
+    }
+    for &(c, r) in &disks {
+        w.add_disk(c, r, m, 1.0, Motion::fixed()).unwrap();
+    }
+    let walls = [
+        ([0.0, 0.0], [1.0, 0.0]),
+        ([0.0, -0.1], [0.0, 0.7]),
+        ([0.1, 0.05], [0.9, 0.45]),
+        ([0.2, 0.502], [0.7, 0.502]),
+        ([-0.01, 0.3], [-0.003, 0.2]),
+        ([0.0, 0.611], [1.0, 0.611]),
+        ([5.0, 5.0], [6.0, 6.0]),
+    ];
+    for (a, b) in walls {
+        w.add_wall(a, b, 1e8, 1e8, 0.5, [0.0, 0.0], WallMotion::Fixed)
+            .unwrap();
+    }
+    let params = StepParams {
+        dt: 1e-6,
+        skin: 0.002,
+        ..StepParams::default()
+    };
+    let mut p = DemPipeline::new();
+    p.step(&params, &mut w).unwrap();
+    let got: Vec<(u32, u32)> = w.contacts.wall.iter().map(|c| (c.disk, c.wall)).collect();
+    let mut want = Vec::new();
+    for (k, &(x, r)) in disks.iter().enumerate() {
+        for (s, (a, b)) in walls.iter().enumerate() {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t =
+                (((x[0] - a[0]) * dx + (x[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            let q = [a[0] + t * dx, a[1] + t * dy];
+            let d2 = (x[0] - q[0]).powi(2) + (x[1] - q[1]).powi(2);
+            if d2 < (r + params.skin).powi(2) {
+                want.push((k as u32, s as u32));
+            }
+        }
+    }
+    assert!(
+        want.len() > 20,
+        "the test should have wall contacts: {}",
+        want.len()
+    );
+    assert!(
+        want.iter().any(|c| c.1 == 5),
+        "the large disks touch wall 5"
+    );
+    assert!(
+        want.iter().any(|c| c.1 == 3),
+        "wall 3 just above the small disks"
+    );
+    assert_eq!(got, want);
+}
