@@ -31,7 +31,13 @@ fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             (c.i, c.j, c.bond).hash(&mut hash);
         }
         for c in &side.world.contacts.wall {
-            (c.disk, c.wall, c.fs.to_bits(), c.point[0].to_bits(), c.point[1].to_bits())
+            (
+                c.disk,
+                c.wall,
+                c.fs.to_bits(),
+                c.point[0].to_bits(),
+                c.point[1].to_bits(),
+            )
                 .hash(&mut hash);
         }
     }
