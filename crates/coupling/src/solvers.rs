@@ -1455,7 +1455,13 @@ impl DemSide for DemCoupled {
             .into());
         }
         self.world = w;
+        // the moving load is the scenario's, not the checkpoint's: a resumed run follows its
+        // scenario's load schedule (the same for an unchanged scenario; a rebuilt scenario
+        // whose forces differ only after the checkpoint continues as if it had run so from
+        // the start)
+        let loads = std::mem::take(&mut self.pipe.moving_loads);
         self.pipe = p;
+        self.pipe.moving_loads = loads;
         self.steps = s;
         self.first_wall = first;
         self.n_walls = n;

@@ -911,6 +911,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         t.load.vtdm_start,
         t.load.ramp,
         geo.rail_x0,
+        -geo.rail_x0,
         duration,
     );
     let mid = t.sleepers.count / 2;

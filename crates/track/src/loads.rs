@@ -149,7 +149,11 @@ pub fn ramp(d: f64) -> f64 {
 
 /// Builds the DEM moving load from vtdm forces.
 ///
-/// `x_rail0`: x of the rail's first disk (where the first wheel is at `settle`);
+/// `x_rail0`, `x_rail1`: x of the rail's first and last disk (the first wheel is at `x_rail0`
+/// at `settle`); each force rises over `ramp_len` after `x_rail0` and falls to zero over the
+/// last `ramp_len` before `x_rail1`, so that no wheel lands on the rail or leaves it with a
+/// step load (a wheel running off the rail's end with its full force rang the whole rail:
+/// run P4's largest rail acceleration, 1,263 m/s2, came 2.7 ms after P2 left the rail's end);
 /// `duration`: DEM run duration (s).
 #[allow(clippy::too_many_arguments)]
 pub fn moving_load(
@@ -160,6 +164,7 @@ pub fn moving_load(
     vtdm_start: f64,
     ramp_len: f64,
     x_rail0: f64,
+    x_rail1: f64,
     duration: f64,
 ) -> MovingLoad {
     let x0 = x_rail0 - speed * settle;
@@ -181,9 +186,10 @@ pub fn moving_load(
                 continue;
             }
             let x = x0 + speed * t - offset;
+            // ramp(d >= 1) is exactly 1: the forces away from the rail's ends keep their bits
             let s = if ramp_len > 0.0 {
-                ramp((x - x_rail0) / ramp_len)
-            } else if x >= x_rail0 {
+                ramp((x - x_rail0) / ramp_len) * ramp((x_rail1 - x) / ramp_len)
+            } else if x >= x_rail0 && x <= x_rail1 {
                 1.0
             } else {
                 0.0
@@ -233,7 +239,7 @@ mod tests {
     #[test]
     fn hxd1_offsets_and_ramp() {
         let f = fake();
-        let m = moving_load(&f, &[1, 2, 3, 4], 20.0, 0.1, 0.5, 1.0, -12.6, 1.0);
+        let m = moving_load(&f, &[1, 2, 3, 4], 20.0, 0.1, 0.5, 1.0, -12.6, 12.6, 1.0);
         let offs: Vec<f64> = m.wheels.iter().map(|w| w.offset).collect();
         for (a, b) in offs.iter().zip([0.0, 2.8, 9.0, 11.8]) {
             assert!((a - b).abs() < 1e-12, "{offs:?}");
@@ -255,9 +261,29 @@ mod tests {
         assert_eq!(w2.forces[k], 0.0);
     }
 
+    /// Leaving the rail: the force falls with the same ramp over the last metre before the
+    /// rail's last disk and is zero beyond it; away from both ends it is the vtdm force to
+    /// the bit.
+    #[test]
+    fn wheels_leave_the_rail_without_a_step() {
+        let f = fake();
+        // rail from -12.6 to 12.6 m, 20 m/s, ramp 1 m: the first wheel reaches 12.6 at 1.36 s
+        let m = moving_load(&f, &[1], 20.0, 0.1, 0.5, 1.0, -12.6, 12.6, 2.0);
+        let w = &m.wheels[0];
+        let at = |t: f64| {
+            let k = w.times.iter().position(|&x| x >= t - 1e-12).unwrap();
+            w.forces[k]
+        };
+        assert_eq!(at(0.7), 125e3);
+        assert_eq!(at(0.1 + 24.2 / 20.0 - 1e-3), 125e3);
+        assert!((at(0.1 + 24.7 / 20.0) - 62.5e3).abs() < 1.0);
+        assert!(at(0.1 + 25.2 / 20.0).abs() < 1e-6);
+        assert_eq!(at(0.1 + 26.0 / 20.0), 0.0);
+    }
+
     #[test]
     fn a_later_bogie_alone_starts_at_offset_zero() {
-        let m = moving_load(&fake(), &[3, 4], 20.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let m = moving_load(&fake(), &[3, 4], 20.0, 0.0, 0.0, 0.0, 0.0, 100.0, 1.0);
         assert_eq!(m.wheels[0].offset, 0.0);
         assert!((m.wheels[1].offset - 2.8).abs() < 1e-12);
         assert_eq!(m.wheels[0].forces[1], 110e3);
