@@ -152,8 +152,9 @@ pub fn ramp(d: f64) -> f64 {
 /// `x_rail0`, `x_rail1`: x of the rail's first and last disk (the first wheel is at `x_rail0`
 /// at `settle`); each force rises over `ramp_len` after `x_rail0` and falls to zero over the
 /// last `ramp_len` before `x_rail1`, so that no wheel lands on the rail or leaves it with a
-/// step load (a wheel running off the rail's end with its full force rang the whole rail:
-/// run P4's largest rail acceleration, 1,263 m/s2, came 2.7 ms after P2 left the rail's end);
+/// step load (a wheel running off the rail's end with its full force rang the whole rail: in
+/// run P4's raw history the largest rail acceleration, 1,278 m/s2, came 2.7 ms after P2 left
+/// the rail's end; the filtered case value, 1,263 m/s2 at 1.078 s, came before any wheel left);
 /// `duration`: DEM run duration (s).
 #[allow(clippy::too_many_arguments)]
 pub fn moving_load(
