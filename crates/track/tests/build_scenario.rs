@@ -179,7 +179,17 @@ fn quick_track_compiles_with_the_stated_geometry_and_loads() {
 fn hxd1_wheels_at_the_paper_offsets() {
     let sc = TrackScenario::read(&scen("paper-track.toml")).unwrap();
     let f = track::loads::run_vtdm(&sc.resolve(&sc.track.load.vtdm), 80.0, 0.05).unwrap();
-    let ml = track::loads::moving_load(&f, &[1, 2, 3, 4], 80.0 / 3.6, 0.05, 0.0, 1.0, -12.6, 0.1);
+    let ml = track::loads::moving_load(
+        &f,
+        &[1, 2, 3, 4],
+        80.0 / 3.6,
+        0.05,
+        0.0,
+        1.0,
+        -12.6,
+        12.6,
+        0.1,
+    );
     let offs: Vec<f64> = ml.wheels.iter().map(|w| w.offset).collect();
     for (a, b) in offs.iter().zip([0.0, 2.8, 9.0, 11.8]) {
         assert!((a - b).abs() < 1e-9, "{offs:?}");
