@@ -1404,7 +1404,9 @@ impl DemSide for DemCoupled {
         let end = (n + 1) * k - m;
         let count = end - self.steps;
         let scale = 1.0 / count as f64;
-        let mut acc = Vec::new();
+        // the previous exchange's buffer, reused
+        let mut acc = std::mem::take(&mut self.exchange_contacts);
+        acc.clear();
         while self.steps < end {
             self.place_interface_walls(self.steps as i64 - (n * k) as i64);
             self.dem_step()?;

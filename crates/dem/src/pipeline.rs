@@ -652,9 +652,15 @@ impl DemPipeline {
                 }
                 h *= 2.0;
             }
-            let cell_x = |x: f64| (((x - lo[0]) / h).max(0.0) as usize).min(nx - 1);
-            let cell_y = |y: f64| (((y - lo[1]) / h).max(0.0) as usize).min(ny - 1);
-            let cell_of = |p: [f64; 2]| -> usize { cell_y(p[1]) * nx + cell_x(p[0]) };
+            let g = CellGrid {
+                lo,
+                h,
+                nx,
+                ny,
+                r_small,
+                big,
+            };
+            let cell_of = |p: [f64; 2]| -> usize { g.cell_y(p[1]) * nx + g.cell_x(p[0]) };
             let is_big = |k: usize| d.radius[k] > r_small;
             self.cell_start.clear();
             self.cell_start.resize(nx * ny + 1, 0);
@@ -667,7 +673,7 @@ impl DemPipeline {
                 self.cell_start[c + 1] += self.cell_start[c];
             }
             self.cells.clear();
-            self.cells.resize(n - big.len(), 0);
+            self.cells.resize(n - g.big.len(), 0);
             let mut fill: Vec<u32> = self.cell_start[..nx * ny].to_vec();
             for (k, p) in d.pos.iter().enumerate() {
                 if !is_big(k) {
@@ -721,11 +727,11 @@ impl DemPipeline {
             }
             // large disks: against every small disk in the cells within their reach, then
             // against each other
-            for (bi, &i) in big.iter().enumerate() {
+            for (bi, &i) in g.big.iter().enumerate() {
                 let p = d.pos[i as usize];
                 let reach = d.radius[i as usize] + r_small + skin;
-                let (x0, x1) = (cell_x(p[0] - reach), cell_x(p[0] + reach));
-                let (y0, y1) = (cell_y(p[1] - reach), cell_y(p[1] + reach));
+                let (x0, x1) = (g.cell_x(p[0] - reach), g.cell_x(p[0] + reach));
+                let (y0, y1) = (g.cell_y(p[1] - reach), g.cell_y(p[1] + reach));
                 for cy in y0..=y1 {
                     for cx in x0..=x1 {
                         let c = cy * nx + cx;
@@ -738,7 +744,7 @@ impl DemPipeline {
                         }
                     }
                 }
-                for &j in &big[bi + 1..] {
+                for &j in &g.big[bi + 1..] {
                     if candidate(i, j) {
                         new_pairs.push(blank(i.min(j), i.max(j)));
                     }
@@ -755,14 +761,7 @@ impl DemPipeline {
             new_pairs.retain(|c| d.body[c.i as usize] != d.body[c.j as usize]);
             new_pairs.sort_unstable_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
             new_pairs.dedup_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
-            grid = Some(CellGrid {
-                lo,
-                h,
-                nx,
-                ny,
-                r_small,
-                big,
-            });
+            grid = Some(g);
         }
         // contact bond lookup
         let mut cbonds: Vec<(u64, u32)> = world
@@ -906,32 +905,30 @@ impl DemPipeline {
         let mut new_w: Vec<WallContact> = Vec::new();
         for &(k, s) in &cand {
             let (k, s) = (k as usize, s as usize);
-            {
-                let x = d.pos[k];
-                let r = d.radius[k];
-                let (q, _) = law::closest_on_segment(w.ends[s][0], w.ends[s][1], x);
-                let dist2 = (x[0] - q[0]).powi(2) + (x[1] - q[1]).powi(2);
-                if dist2 < (r + skin).powi(2) {
-                    let me = bodies.mass[d.body[k] as usize];
-                    let gamma = w.gamma_n[s];
-                    new_w.push(WallContact {
-                        disk: k as u32,
-                        wall: s as u32,
-                        kn: w.kn[s],
-                        ks: w.ks[s],
-                        mu: w.friction[s],
-                        cn: law::dashpot(me, w.kn[s], w.damping[s][0], gamma),
-                        cs: if gamma > 0.0 {
-                            0.0
-                        } else {
-                            law::dashpot(me, w.ks[s], w.damping[s][1], 0.0)
-                        },
-                        fs: 0.0,
-                        f: [0.0; 2],
-                        tq: 0.0,
-                        point: q,
-                    });
-                }
+            let x = d.pos[k];
+            let r = d.radius[k];
+            let (q, _) = law::closest_on_segment(w.ends[s][0], w.ends[s][1], x);
+            let dist2 = (x[0] - q[0]).powi(2) + (x[1] - q[1]).powi(2);
+            if dist2 < (r + skin).powi(2) {
+                let me = bodies.mass[d.body[k] as usize];
+                let gamma = w.gamma_n[s];
+                new_w.push(WallContact {
+                    disk: k as u32,
+                    wall: s as u32,
+                    kn: w.kn[s],
+                    ks: w.ks[s],
+                    mu: w.friction[s],
+                    cn: law::dashpot(me, w.kn[s], w.damping[s][0], gamma),
+                    cs: if gamma > 0.0 {
+                        0.0
+                    } else {
+                        law::dashpot(me, w.ks[s], w.damping[s][1], 0.0)
+                    },
+                    fs: 0.0,
+                    f: [0.0; 2],
+                    tq: 0.0,
+                    point: q,
+                });
             }
         }
         let old = &world.contacts.wall;
