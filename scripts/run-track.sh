@@ -3,7 +3,8 @@
 #   1. builds the binaries (track, fdm-server, dem-server);
 #   2. `track build SCENARIO --out OUT`: OUT/coupled.toml, OUT/track-meta.json, OUT/bed.json;
 #   3. `scripts/run-coupled.sh OUT/coupled.toml OUT`: the FDM server and the DEM client over TCP;
-#   4. `track figures OUT` (PNG figures 17-27) and `track check OUT` (OUT/track.json).
+#   4. `track figures OUT` (PNG figures 17-27), `track check OUT` (OUT/track.json) and
+#      `track supports OUT` (OUT/supports.csv: each support's share of the wheel load).
 # OUT defaults to out/<scenario name>. --resume continues the coupled run from the newest
 # checkpoint in OUT/checkpoints (the build is kept).
 set -uo pipefail
@@ -51,6 +52,8 @@ echo "run-track: coupled run done in $(( $(date +%s) - start )) s"
 frc=$?
 "$bin/track" check "$out"
 rc=$?
+# which supports carry the wheels (hanging sleepers): OUT/supports.csv, information only
+"$bin/track" supports "$out" > "$out/supports.txt" || echo "run-track: track supports failed (see above)" >&2
 if [ "$frc" -ne 0 ] && [ "$rc" -eq 0 ]; then rc=$frc; fi
 echo "run-track: outputs in $out (figures fig*.png, recordings.h5/.csv, track.json); $(( $(date +%s) - start )) s"
 exit $rc

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use record::{CellKind, Field, HistoryWriter, Piece, PvdSeries};
 
-use crate::model::{Damping, Model, PointLoad, FIX_X, FIX_Y};
+use crate::model::{Damping, Model, PointLoad, TimeFn, FIX_X, FIX_Y};
 use crate::scenario::{geostatic_p_top, BoundaryKind, Checked, Line, Probe};
 use crate::FdmError;
 
@@ -108,6 +108,12 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             msg: "the modulus law of Eq. (8) needs the geostatic stage with gravity".into(),
         });
     }
+    if !geostatic && !s.geostatic.surcharge.is_empty() {
+        return Err(FdmError::Scenario {
+            path: "geostatic.surcharge".into(),
+            msg: "a surcharge is a load of the geostatic stage, which is off (geostatic.enabled = false or no gravity)".into(),
+        });
+    }
     m.fix = fixities(c, &m, false);
     if let Some(dt) = s.solver.dt {
         // early check with the initial moduli (the final one, after the modulus law, boundaries
@@ -135,6 +141,22 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             s.geostatic.local_damping,
             s.geostatic.ratio
         ));
+        // the surcharge (the weight a coupled DEM bed will put on the surface) is a load of the
+        // geostatic stage only: the coupled side's contact forces take its place
+        let n_loads = m.loads.len();
+        for (i, sc) in s.geostatic.surcharge.iter().enumerate() {
+            let n = m.add_traction("top", sc.range, [0.0, -sc.pressure], TimeFn::Constant)?;
+            if n == 0 {
+                return Err(FdmError::Scenario {
+                    path: format!("geostatic.surcharge[{i}].range"),
+                    msg: format!("{:?} covers no part of the top boundary", sc.range),
+                });
+            }
+            log(&format!(
+                "geostatic stage: surcharge {:.4e} Pa on x = {:?} (removed when the stage ends)",
+                sc.pressure, sc.range
+            ));
+        }
         let t = Instant::now();
         static_steps = m.solve_static(
             dt,
@@ -147,6 +169,7 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             t.elapsed().as_secs_f64(),
             m.unbalanced_ratio()
         ));
+        m.loads.truncate(n_loads);
         let g = (s.gravity.g[0].powi(2) + s.gravity.g[1].powi(2)).sqrt();
         let laws = m.apply_modulus_laws(|mi| {
             let li = c.layers.iter().position(|l| l.material == mi).unwrap_or(0);

@@ -247,6 +247,21 @@ pub struct GeostaticSection {
     /// Step cap. Default 200,000 (an error, not a silent stop, when reached).
     #[serde(default = "default_max_steps")]
     pub max_steps: u64,
+    /// Surface pressures carried by the geostatic stage only, removed when it ends: the weight
+    /// of what a coupled DEM side will rest there (a ballast bed), so that the subgrade starts
+    /// in equilibrium with it instead of settling under it during the coupled run.
+    #[serde(default)]
+    pub surcharge: Vec<SurchargeSection>,
+}
+
+/// `[[geostatic.surcharge]]`: a uniform downward pressure on the top boundary over `range`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurchargeSection {
+    /// x range on the top boundary, m.
+    pub range: [f64; 2],
+    /// Pressure, Pa (downward positive).
+    pub pressure: f64,
 }
 
 fn default_local() -> f64 {
@@ -266,6 +281,7 @@ impl Default for GeostaticSection {
             local_damping: default_local(),
             ratio: default_ratio(),
             max_steps: default_max_steps(),
+            surcharge: Vec::new(),
         }
     }
 }
@@ -762,6 +778,26 @@ impl Scenario {
         positive("geostatic.ratio", gs.ratio)?;
         if gs.max_steps == 0 {
             return Err(err("geostatic.max_steps", "must be at least 1"));
+        }
+        for (i, sc) in gs.surcharge.iter().enumerate() {
+            let p = |k: &str| format!("geostatic.surcharge[{i}].{k}");
+            if !(sc.pressure.is_finite() && sc.pressure >= 0.0) {
+                return Err(err(
+                    p("pressure"),
+                    format!(
+                        "must be finite and >= 0 (Pa, downward), got {}",
+                        sc.pressure
+                    ),
+                ));
+            }
+            let [a, b] = sc.range;
+            let (x0, x1) = (m.origin[0], m.origin[0] + m.width);
+            if !(a.is_finite() && b.is_finite() && a < b && a < x1 && b > x0) {
+                return Err(err(
+                    p("range"),
+                    format!("[{a}, {b}] must be increasing and overlap the top [{x0}, {x1}] (m)"),
+                ));
+            }
         }
         let d = &self.damping;
         if !(d.ratio.is_finite() && (0.0..1.0).contains(&d.ratio)) {

@@ -73,3 +73,59 @@ fn geostatic_stage_leaves_the_grid_at_its_reference_coordinates() {
     let syy = m.zone_stress(0)[1];
     assert!(syy < -1e5, "{syy}");
 }
+
+/// A surcharge over the whole top of a laterally confined column adds its pressure to the
+/// vertical stress at every depth (closed form of the 1D column: d syy = -p); it is a load of
+/// the geostatic stage only, so the dynamic stage starts without it.
+#[test]
+fn geostatic_surcharge_adds_its_pressure_at_every_depth_and_then_goes() {
+    let coarse = || {
+        let mut s = scenario("paper-block.toml");
+        s.mesh.zones_x = Some(26);
+        s.mesh.zone_size_y = Some(0.1);
+        s
+    };
+    let base = fdm::run::prepare(&coarse().check().unwrap(), &mut |_| {}).unwrap();
+    let mut s = coarse();
+    let p = 17_900.0;
+    s.geostatic.surcharge = vec![fdm::scenario::SurchargeSection {
+        range: [-1e3, 1e3],
+        pressure: p,
+    }];
+    let mut log = Vec::new();
+    let with = fdm::run::prepare(&s.check().unwrap(), &mut |m| log.push(m.to_string())).unwrap();
+    assert!(log.iter().any(|l| l.contains("surcharge")), "{log:?}");
+    assert_eq!(with.model.loads.len(), base.model.loads.len());
+    let nz = with.model.grid.n_zones();
+    for z in [0, nz / 2, nz - 13] {
+        let d = with.model.zone_stress(z)[1] - base.model.zone_stress(z)[1];
+        assert!(
+            (d + p).abs() < 0.01 * p,
+            "zone {z}: d syy = {d:.1} Pa, want {:.1}",
+            -p
+        );
+    }
+}
+
+#[test]
+fn a_surcharge_off_the_top_is_an_error_naming_it() {
+    let mut s = scenario("paper-block.toml");
+    s.geostatic.surcharge = vec![fdm::scenario::SurchargeSection {
+        range: [1e3, 2e3],
+        pressure: 1e4,
+    }];
+    let Err(e) = s.clone().check() else {
+        panic!("a range off the top must be refused")
+    };
+    let e = e.to_string();
+    assert!(e.contains("geostatic.surcharge[0].range"), "{e}");
+    s.geostatic.surcharge[0] = fdm::scenario::SurchargeSection {
+        range: [-1.0, 1.0],
+        pressure: -1.0,
+    };
+    let Err(e) = s.check() else {
+        panic!("a negative pressure must be refused")
+    };
+    let e = e.to_string();
+    assert!(e.contains("geostatic.surcharge[0].pressure"), "{e}");
+}

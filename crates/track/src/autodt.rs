@@ -25,6 +25,9 @@ use toml::{Table, Value};
 pub struct Limits {
     pub dem: f64,
     pub fdm: f64,
+    /// Weight (N) of the DEM's free bodies with their centre in the probed x range: what rests
+    /// on the FDM surface there (the bed's stones, sleepers and fasteners and the rail over it).
+    pub weight: f64,
 }
 
 impl Limits {
@@ -34,13 +37,21 @@ impl Limits {
     }
 }
 
-/// Builds both sides from their compiled tables and returns their stable steps.
-pub fn limits(dem_t: &Table, fdm_t: &Table) -> Result<Limits, String> {
+/// Builds both sides from their compiled tables and returns their stable steps, and the DEM's
+/// weight over `x_range` (the bed between its end walls).
+pub fn limits(dem_t: &Table, fdm_t: &Table, x_range: [f64; 2]) -> Result<Limits, String> {
     let dem_sc: dem::scenario::Scenario = Value::Table(dem_t.clone())
         .try_into()
         .map_err(|e: toml::de::Error| format!("dem part: {e}"))?;
     let m = dem_sc.build().map_err(|e| format!("dem part: {e}"))?;
     let dem = dem::stable_dt(&m.world, m.params.skin);
+    let b = &m.world.bodies;
+    let g = m.params.gravity[0].hypot(m.params.gravity[1]);
+    let weight = (0..b.len())
+        .filter(|&i| b.motion[i].fix == [false; 3])
+        .filter(|&i| (x_range[0]..=x_range[1]).contains(&b.pos[i][0]))
+        .map(|i| b.mass[i] * g)
+        .sum();
     let fdm_sc: fdm::scenario::Scenario = Value::Table(fdm_t.clone())
         .try_into()
         .map_err(|e: toml::de::Error| format!("fdm part: {e}"))?;
@@ -54,7 +65,7 @@ pub fn limits(dem_t: &Table, fdm_t: &Table) -> Result<Limits, String> {
         model.damping = fdm::Damping::rayleigh(damping.0, damping.1.unwrap_or(1.0));
     }
     let fdm = model.stable_dt();
-    Ok(Limits { dem, fdm })
+    Ok(Limits { dem, fdm, weight })
 }
 
 /// safety x min, rounded down to three significant digits.
@@ -82,6 +93,7 @@ mod tests {
         let l = Limits {
             dem: 4e-6,
             fdm: 1e-4,
+            weight: 0.0,
         };
         assert!((auto_dt(&l, 0.8) - 3.2e-6).abs() < 1e-15);
     }

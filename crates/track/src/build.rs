@@ -930,10 +930,11 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         &mut Vec::new(),
     );
     let fdm_t = fdm_part(sc, caps, probe_dt, x_mid, &mut Vec::new());
-    let limits = crate::autodt::limits(&dem_t, &fdm_t).map_err(|msg| BuildError::Compiled {
-        path: "(probe)".into(),
-        msg,
-    })?;
+    let limits =
+        crate::autodt::limits(&dem_t, &fdm_t, geo.bed_x).map_err(|msg| BuildError::Compiled {
+            path: "(probe)".into(),
+            msg,
+        })?;
     let dt = match t.time.dt {
         Auto::Auto => crate::autodt::auto_dt(&limits, t.time.safety),
         Auto::Value(v) => {
@@ -996,7 +997,29 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         0
     };
     let dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
-    let fdm_t = fdm_part(sc, caps, fdm_dt, x_mid, &mut notes);
+    let mut fdm_t = fdm_part(sc, caps, fdm_dt, x_mid, &mut notes);
+    if t.subgrade.bed_surcharge {
+        // the subgrade starts in equilibrium with the bed resting on it: without this it
+        // settled 2.4 mm under the bed's weight in the coupled run (paper track, run P4) while
+        // the springs beyond the bed stayed put, and the sleepers next to the end walls hung
+        // from the rail (docs/physics.md, "The bed's weight in the geostatic stage")
+        let [x0, x1] = geo.bed_x;
+        let p = limits.weight / ((x1 - x0) * t.bed.thickness);
+        fdm_t.insert(
+            "geostatic".into(),
+            tbl(vec![(
+                "surcharge",
+                arr(vec![tbl(vec![
+                    ("range", p2(geo.bed_x)),
+                    ("pressure", f(p)),
+                ])]),
+            )]),
+        );
+        notes.push(format!(
+            "geostatic stage carries the bed's weight: {p:.4e} Pa on x = [{x0:.3}, {x1:.3}] m ({:.4e} N over a {} m slice)",
+            limits.weight, t.bed.thickness
+        ));
+    }
     let thickness = Thickness {
         ballast: t.bed.thickness,
         rail: 1.3,

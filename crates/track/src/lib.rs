@@ -12,3 +12,4 @@ pub mod loads;
 pub mod meta;
 pub mod recordings;
 pub mod scenario;
+pub mod supports;

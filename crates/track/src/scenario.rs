@@ -231,10 +231,19 @@ pub struct Subgrade {
     /// FDM threads (0: all cores).
     #[serde(default = "d_one")]
     pub threads: usize,
+    /// The geostatic stage carries the bed's weight (the DEM's free bodies between the end
+    /// walls) as a uniform surface pressure there, so the coupled run starts with the subgrade
+    /// already settled under the bed. Default true.
+    #[serde(default = "d_true")]
+    pub bed_surcharge: bool,
 }
 
 fn d_one() -> usize {
     1
+}
+
+fn d_true() -> bool {
+    true
 }
 
 /// `[track.interface]`: the DEM walls on the FDM surface (section 2.3).

@@ -173,6 +173,29 @@ fn quick_track_compiles_with_the_stated_geometry_and_loads() {
         ["rail_mid", "sleeper_mid", "ballast_015", "ballast_030"]
     );
     assert!(cs.fdm.probes.iter().any(|p| p.name == "subgrade_mid"));
+    // the geostatic stage carries the bed's weight over the bed: stones (the bed file's disks
+    // at its disk density, 1.3 m slice), five 350 kg sleepers, five 4 kg fasteners and the 25
+    // rail disks of 11.25 kg over the 3.6 m bed, per 1.3 m of slice
+    let bed = ballast::bed::Bed::read(&scen("track/quick-bed.json")).unwrap();
+    let area = |d: &[f64; 3]| std::f64::consts::PI * d[2] * d[2];
+    let stones: f64 = bed
+        .stones
+        .iter()
+        .flat_map(|st| &st.disks)
+        .map(area)
+        .sum::<f64>()
+        * bed.disk_density
+        * 1.3;
+    let mass = stones + 5.0 * 350.0 + 5.0 * 4.0 + 25.0 * 11.25;
+    let want = mass * 9.81 / (3.6 * 1.3);
+    let sur = &cs.fdm.geostatic.surcharge;
+    assert_eq!(sur.len(), 1);
+    assert_eq!(sur[0].range, meta.bed_x);
+    assert!(
+        (sur[0].pressure / want - 1.0).abs() < 5e-3,
+        "surcharge {} Pa, want {want} Pa",
+        sur[0].pressure
+    );
 }
 
 #[test]

@@ -52,6 +52,9 @@ enum Cmd {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// The rail-seat reaction of every sleeper and spring as a share of the wheel load over it
+    /// (hanging sleepers carry near 0); writes OUT/supports.csv.
+    Supports { out: PathBuf },
     /// Run the quick track (or with --full the paper's) end to end and write the report.
     Verify {
         #[arg(long, default_value = "target/verify/track.json")]
@@ -83,6 +86,7 @@ fn main() {
                 bail!("some cases are outside their tolerance")
             }
         }),
+        Cmd::Supports { out } => cmd_supports(&out),
         Cmd::Verify { out, full, resume } => cmd_verify(&out, full, resume),
     };
     if let Err(e) = r {
@@ -132,6 +136,15 @@ fn cmd_build(scenario: &Path, out: &Path) -> Result<track::build::Built> {
         t0.elapsed().as_secs_f64()
     );
     Ok(b)
+}
+
+fn cmd_supports(out: &Path) -> Result<()> {
+    let run = track::recordings::Run::load(out)?;
+    let s = track::supports::support_shares(&run)?;
+    let (p, table) = track::supports::write(out, &run, &s)?;
+    print!("{table}");
+    eprintln!("track supports: wrote {}", p.display());
+    Ok(())
 }
 
 /// The repository root: the current folder when it holds scripts/run-coupled.sh, else the

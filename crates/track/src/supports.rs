@@ -1,0 +1,295 @@
+//! Which supports carry the wheels: the rail-seat reaction of every sleeper and every spring
+//! beyond the bed, as a share of the wheel load over it, read from the rail's bond moments.
+//!
+//! A railway engineer's first question when the rail moments come out high is whether the
+//! sleepers are evenly seated. A hanging sleeper (a gap under it) carries almost nothing, and
+//! the rail spans twice the sleeper spacing over it. The histories hold no sleeper reaction,
+//! but the rail's `rail_m.<k>` moments give it by statics. Point forces act at the disks
+//! only: the wheel loads, the fasteners and the springs. The shear in the segment between
+//! disks i and i + 1 is then V_i = dM/dx, and
+//! (M_b(i) - M_b(i-1)) / h = (V_i + V_{i-1}) / 2, with M_b(i) the moment of the bond between
+//! disks i and i + 1 at their midpoint and h the disk spacing. This is exact where no force acts
+//! on disk i. For a support on disk d, with supports at least four disks apart, disks d +- 2
+//! are free. The resultant on disks d - 2 .. d + 2 is
+//!
+//! `R - P_in = (M_b(d+2) - M_b(d+1)) / h - (M_b(d-2) - M_b(d-3)) / h`
+//!
+//! Here R is the support's upward reaction and P_in the wheel loads there (sagging moments
+//! positive). The rail's own inertia over those five disks enters too. Averaging over blocks of
+//! `block` seconds (2 ms: a wheel moves 4.4 cm at 80 km/h) takes out the ringing at the wheel
+//! forces' 556 Hz. The share is R / P averaged over the blocks in which a wheel is within
+//! `near` of the support (P that wheel's block-mean force). For a beam on elastic supports
+//! it is beta s / 2 (0.267 for 1.4e7 N/m per 0.6 m under a 60 kg/m rail). Evenly seated
+//! sleepers give that value. A hanging sleeper gives near 0, and its neighbours more.
+
+use crate::meta::TrackMeta;
+use crate::recordings::{PostError, Run};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One support's share of the wheel loads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SupportShare {
+    /// Rail disk the support holds.
+    pub disk: usize,
+    /// Model x of that disk (m).
+    pub x: f64,
+    /// "sleeper <k>" or "beyond the bed".
+    pub what: String,
+    /// Mean R / P over the blocks with a wheel within `near` (None without such a block).
+    pub share: Option<f64>,
+    /// Those blocks.
+    pub blocks: usize,
+    /// Largest block-mean reaction after the load start (N), wheel or not.
+    pub max_reaction: f64,
+}
+
+/// The supports along the rail: the sleepers' rail disks (the disk nearest each sleeper) and
+/// the positions that continue their spacing out to the rail's ends (the springs or pins of
+/// `track.rail.support`), keeping those whose five-disk window fits on the rail.
+pub fn support_disks(meta: &TrackMeta) -> Result<Vec<(usize, String)>, PostError> {
+    let h = meta.rail_spacing;
+    let disk = |x: f64| ((x - meta.rail_x0) / h).round() as i64;
+    let sl: Vec<i64> = meta.sleeper_x.iter().map(|&x| disk(x)).collect();
+    if sl.len() < 2 {
+        return Err(PostError::Invalid(
+            "support shares need at least two sleepers in track-meta.json".into(),
+        ));
+    }
+    let step = sl[1] - sl[0];
+    if step < 4 {
+        return Err(PostError::Invalid(format!(
+            "support shares need sleepers at least 4 rail disks apart (they are {step})"
+        )));
+    }
+    let last_bond = meta.rail_n as i64 - 2;
+    let fits = |d: i64| d - 3 >= 0 && d + 2 <= last_bond;
+    let mut out = Vec::new();
+    let mut d = sl[0] - step;
+    let mut before = Vec::new();
+    while d - 3 >= 0 {
+        before.push(d);
+        d -= step;
+    }
+    for &d in before.iter().rev() {
+        out.push((d as usize, "beyond the bed".to_string()));
+    }
+    for (k, &d) in sl.iter().enumerate() {
+        if fits(d) {
+            out.push((d as usize, format!("sleeper {k}")));
+        }
+    }
+    let mut d = sl[sl.len() - 1] + step;
+    while fits(d) {
+        out.push((d as usize, "beyond the bed".to_string()));
+        d += step;
+    }
+    Ok(out)
+}
+
+/// The shares from the bond moments (`moments[k]` the series of bond k) and the wheels'
+/// (force, x) series, from row `i0` on, in blocks of `block` rows.
+pub fn shares(
+    meta: &TrackMeta,
+    moments: &[&[f64]],
+    wheels: &[(&[f64], &[f64])],
+    i0: usize,
+    block: usize,
+    near: f64,
+) -> Result<Vec<SupportShare>, PostError> {
+    let h = meta.rail_spacing;
+    let sup = support_disks(meta)?;
+    let rows = moments.iter().map(|m| m.len()).min().unwrap_or(0);
+    let block = block.max(1);
+    let mut acc = vec![(0.0, 0usize, f64::NEG_INFINITY); sup.len()];
+    let mut mean_m = vec![0.0; moments.len()];
+    let mut start = i0;
+    while start + block <= rows {
+        let r = start..start + block;
+        for (k, m) in moments.iter().enumerate() {
+            mean_m[k] = m[r.clone()].iter().sum::<f64>() / block as f64;
+        }
+        let mid = start + block / 2;
+        let wf: Vec<f64> = wheels
+            .iter()
+            .map(|(f, _)| f[r.clone()].iter().sum::<f64>() / block as f64)
+            .collect();
+        for (s, &(d, _)) in sup.iter().enumerate() {
+            let xd = meta.rail_disk_x(d);
+            let resultant =
+                (mean_m[d + 2] - mean_m[d + 1]) / h - (mean_m[d - 2] - mean_m[d - 3]) / h;
+            // the wheel loads on disks d-2 .. d+2 (within 2.5 disks of the support)
+            let p_in: f64 = wheels
+                .iter()
+                .zip(&wf)
+                .filter(|((_, x), _)| (x[mid] - xd).abs() < 2.5 * h)
+                .map(|(_, &f)| f)
+                .sum();
+            let r_up = resultant + p_in;
+            acc[s].2 = acc[s].2.max(r_up);
+            if let Some((_, &p)) = wheels
+                .iter()
+                .zip(&wf)
+                .find(|((_, x), _)| (x[mid] - xd).abs() < near)
+            {
+                if p > 0.0 {
+                    acc[s].0 += r_up / p;
+                    acc[s].1 += 1;
+                }
+            }
+        }
+        start += block;
+    }
+    Ok(sup
+        .into_iter()
+        .zip(acc)
+        .map(|((disk, what), (sum, n, mx))| SupportShare {
+            disk,
+            x: meta.rail_disk_x(disk),
+            what,
+            share: (n > 0).then(|| sum / n as f64),
+            blocks: n,
+            max_reaction: mx,
+        })
+        .collect())
+}
+
+/// The shares of a finished run: 2 ms blocks, a wheel within 0.1 m.
+pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
+    let m = &run.meta;
+    let mut moments = Vec::with_capacity(m.rail_n.saturating_sub(1));
+    for k in 0..m.rail_n.saturating_sub(1) {
+        moments.push(run.dem_channel(&format!("rail_m.{k}"), "support shares")?);
+    }
+    let mut wheels = Vec::new();
+    for j in 1..=m.wheel_offsets.len() {
+        wheels.push((
+            run.dem_channel(&format!("wheel.{j}.force"), "support shares")?,
+            run.dem_channel(&format!("wheel.{j}.x"), "support shares")?,
+        ));
+    }
+    let block = (2e-3 * run.history_rate()).round() as usize;
+    shares(m, &moments, &wheels, run.load_start_row(), block, 0.1)
+}
+
+/// Writes `out/supports.csv` (paper x, what, share, blocks, largest reaction) and returns its
+/// path and a table for the terminal.
+pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, String), PostError> {
+    let mut csv = String::from("paper_x [m],support,share [1],blocks,max_reaction [N]\n");
+    let mut table = String::from("paper x (m)  support          R/P under a wheel  blocks\n");
+    for r in s {
+        let px = run.paper_x(r.x);
+        let share = r.share.map(|v| format!("{v:.3}")).unwrap_or_default();
+        let _ = writeln!(
+            csv,
+            "{px:.3},{},{share},{},{:.1}",
+            r.what, r.blocks, r.max_reaction
+        );
+        let _ = writeln!(
+            table,
+            "{px:10.2}   {:<16} {share:>8}  {:>6}",
+            r.what, r.blocks
+        );
+    }
+    let p = out.join("supports.csv");
+    std::fs::write(&p, csv).map_err(|source| PostError::Io {
+        path: p.display().to_string(),
+        source,
+    })?;
+    Ok((p, table))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meta::{SensorNames, SurfaceLine, Thickness};
+
+    fn meta() -> TrackMeta {
+        TrackMeta {
+            name: "t".into(),
+            dt: 1e-5,
+            dem_dt: 1e-5,
+            duration: 1.0,
+            history_every: 1,
+            thickness: Thickness {
+                ballast: 1.3,
+                rail: 1.3,
+                sleeper: 2.6,
+                coupling: 1.3,
+            },
+            sleeper_x: vec![-0.6, 0.0, 0.6],
+            middle_sleeper: 1,
+            sleeper_bottom_y: 0.6,
+            rail_x0: -2.4,
+            rail_spacing: 0.15,
+            rail_n: 33,
+            bed_x: [-0.9, 0.9],
+            surface_y: 0.0,
+            speed: 0.0,
+            wheel_offsets: vec![0.0],
+            first_wheel_x0: 0.0,
+            load_start_time: 0.0,
+            sensors: SensorNames::default(),
+            surface_line: SurfaceLine {
+                x0: 0.0,
+                x1: 1.0,
+                n: 2,
+            },
+        }
+    }
+
+    /// Moments of a rail under known point forces (statics of the free body left of each
+    /// bond: M(x) = sum over forces left of x of F_i (x - x_i), sagging positive) give back
+    /// the reactions that made them.
+    #[test]
+    fn reactions_come_back_from_the_moments_of_known_forces() {
+        let m = meta();
+        let sup = support_disks(&m).unwrap();
+        let disks: Vec<usize> = sup.iter().map(|s| s.0).collect();
+        // sleepers on disks 12, 16, 20; continued supports at 4, 8 and 24, 28 (window fits)
+        assert_eq!(disks, vec![4, 8, 12, 16, 20, 24, 28]);
+        let p = 1.0e5;
+        let react = [3e3, 9e3, 0.2 * p, 0.41 * p, 0.04 * p, 8e3, 2e3];
+        let rows = 40;
+        // the wheel stands over sleeper 1 (disk 16) for 20 rows, then over sleeper 2 (disk 20)
+        let wheel_disk = |r: usize| if r < 20 { 16 } else { 20 };
+        let nb = m.rail_n - 1;
+        let mut mom = vec![vec![0.0; rows]; nb];
+        for (r, _) in (0..rows).enumerate() {
+            let mut forces: Vec<(f64, f64)> = disks
+                .iter()
+                .zip(react)
+                .map(|(&d, f)| (m.rail_disk_x(d), f))
+                .collect();
+            forces.push((m.rail_disk_x(wheel_disk(r)), -p));
+            for (k, row) in mom.iter_mut().enumerate() {
+                let xb = 0.5 * (m.rail_disk_x(k) + m.rail_disk_x(k + 1));
+                row[r] = forces
+                    .iter()
+                    .filter(|(x, _)| *x < xb)
+                    .map(|(x, f)| f * (xb - x))
+                    .sum();
+            }
+        }
+        let wf = vec![p; rows];
+        let wx: Vec<f64> = (0..rows).map(|r| m.rail_disk_x(wheel_disk(r))).collect();
+        let moments: Vec<&[f64]> = mom.iter().map(|v| v.as_slice()).collect();
+        let s = shares(&m, &moments, &[(&wf, &wx)], 0, 4, 0.1).unwrap();
+        assert_eq!(s[3].what, "sleeper 1");
+        assert!((s[3].share.unwrap() - 0.41).abs() < 1e-9, "{:?}", s[3]);
+        assert_eq!(s[3].blocks, 5);
+        assert!((s[4].share.unwrap() - 0.04).abs() < 1e-9, "{:?}", s[4]);
+        assert_eq!(s[2].share, None, "no wheel over sleeper 0");
+        for (k, r) in s.iter().enumerate() {
+            assert!((r.max_reaction - react[k]).abs() < 1e-6, "{k}: {r:?}");
+        }
+    }
+
+    #[test]
+    fn sleepers_too_close_are_refused() {
+        let mut m = meta();
+        m.sleeper_x = vec![-0.3, 0.0, 0.3];
+        let e = support_disks(&m).unwrap_err().to_string();
+        assert!(e.contains("4 rail disks"), "{e}");
+    }
+}
