@@ -42,7 +42,15 @@ pub const SURFACE_MEAN: (f64, f64) = (61_500.0, 0.25);
 
 /// Reads the run in `out` and evaluates the cases (suite "track").
 pub fn check(out: &Path) -> Result<Report, PostError> {
-    let run = Run::load(out)?;
+    check_until(out, None)
+}
+
+/// [`check`] on the rows at t <= `until` only ([`Run::until`]) when it is given.
+pub fn check_until(out: &Path, until: Option<f64>) -> Result<Report, PostError> {
+    let mut run = Run::load(out)?;
+    if let Some(t) = until {
+        run = run.until(t)?;
+    }
     let rec = compute(&run)?;
     cases(&run, &rec)
 }

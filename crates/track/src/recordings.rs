@@ -176,6 +176,25 @@ impl Run {
         })
     }
 
+    /// The run cut to its rows at t <= `t_end` (s): to compare the first part of one run with
+    /// another run that went further, or on to the end (a partial run at the paper's step
+    /// against a whole run at the auto step). An error names `t_end` when it leaves fewer than
+    /// 8 rows or ends before the load start.
+    pub fn until(mut self, t_end: f64) -> Result<Run, PostError> {
+        let t = self.time();
+        let (first, last) = (t[0], t[t.len() - 1]);
+        let rows = t.iter().take_while(|&&x| x <= t_end + 1e-12).count();
+        if !t_end.is_finite() || rows < 8 || t_end < self.meta.load_start_time {
+            return Err(PostError::Invalid(format!(
+                "--until {t_end} s: the run's rows go from {first} to {last} s and its load \
+                 starts at {} s; the cut must keep at least 8 rows and end after the load start",
+                self.meta.load_start_time
+            )));
+        }
+        self.rows = rows;
+        Ok(self)
+    }
+
     /// Common time column (s).
     pub fn time(&self) -> &[f64] {
         &self.dem.time[..self.rows]

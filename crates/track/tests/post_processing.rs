@@ -286,6 +286,35 @@ fn check_gives_the_known_values() {
 }
 
 #[test]
+fn check_until_takes_only_the_first_part_of_the_run() {
+    let dir = tmp("until");
+    write_histories(&dir, Omit(&[]), 0.0);
+    let whole = track::check::check(&dir).unwrap();
+    let v = |r: &record::Report, n: &str| r.case(n).unwrap().value;
+    // the sleeper's bump 0.7 mm exp(-((t - 0.2) / 0.03)^2): cut at t = 0.17 s, one width
+    // before its top, only about 0.7 mm / e is left; the causal 400 Hz filter shows it up to
+    // its group delay late (1.5 ms for a 4th-order Butterworth at 400 Hz)
+    let cut = track::check::check_until(&dir, Some(0.17)).unwrap();
+    let d = v(&cut, "sleeper_displacement_max");
+    let (lo, hi) = (0.7e-3 * bump(0.17 - 0.0015), 0.7e-3 * bump(0.17));
+    assert!(d > lo && d <= hi, "{d} not in {lo}..{hi}");
+    assert!(d < 0.5 * v(&whole, "sleeper_displacement_max"));
+    // a cut past the end is the whole run
+    let past = track::check::check_until(&dir, Some(10.0)).unwrap();
+    for c in &whole.cases {
+        assert_eq!(c.value.to_bits(), v(&past, &c.name).to_bits(), "{}", c.name);
+    }
+    // a cut before the load start, or leaving fewer than 8 rows, is an error naming it
+    for t in [0.01, -1.0, f64::NAN] {
+        let e = track::check::check_until(&dir, Some(t))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--until") && e.contains("load"), "{e}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
 fn missing_files_and_channels_are_named() {
     let dir = tmp("missing");
     write_histories(&dir, Omit(&["sleeper_mid.ay", "surface.050.syy"]), 0.0);

@@ -51,6 +51,11 @@ enum Cmd {
         /// Also write the report here.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Only the rows at t <= UNTIL (s): the cases of the run's first part, to set beside
+        /// another run over the same stretch. OUT/track.json is then left as it is (the report
+        /// goes to --json, if given, and to the terminal).
+        #[arg(long)]
+        until: Option<f64>,
     },
     /// The rail-seat reaction of every sleeper and spring as a share of the wheel load over it
     /// (hanging sleepers carry near 0); writes OUT/supports.csv.
@@ -79,7 +84,7 @@ fn main() {
             resume,
         } => cmd_run(&scenario, out, resume).map(|_| ()),
         Cmd::Figures { out } => cmd_figures(&out),
-        Cmd::Check { out, json } => cmd_check(&out, json.as_deref()).and_then(|ok| {
+        Cmd::Check { out, json, until } => cmd_check(&out, json.as_deref(), until).and_then(|ok| {
             if ok {
                 Ok(())
             } else {
@@ -210,7 +215,7 @@ fn cmd_run(scenario: &Path, out: Option<PathBuf>, resume: bool) -> Result<bool> 
     eprintln!("track run: coupled run done in {wall:.1} s");
     // figures write what they can; the cases are checked even when one figure lacks its input
     let figs = cmd_figures(&out);
-    let ok = cmd_check(&out, None)?;
+    let ok = cmd_check(&out, None, None)?;
     figs?;
     Ok(ok)
 }
@@ -222,10 +227,13 @@ fn cmd_figures(out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn cmd_check(out: &Path, json: Option<&Path>) -> Result<bool> {
-    let rep = track::check::check(out).with_context(|| format!("check of {}", out.display()))?;
+fn cmd_check(out: &Path, json: Option<&Path>, until: Option<f64>) -> Result<bool> {
+    let rep = track::check::check_until(out, until)
+        .with_context(|| format!("check of {}", out.display()))?;
     println!("{}", rep.table());
-    rep.write_json(&out.join("track.json"))?;
+    if until.is_none() {
+        rep.write_json(&out.join("track.json"))?;
+    }
     if let Some(j) = json {
         if let Some(p) = j.parent() {
             std::fs::create_dir_all(p)?;
@@ -255,7 +263,7 @@ fn cmd_verify(json: &Path, full: bool, resume: bool) -> Result<()> {
     }
     run_coupled(&out, resume)?;
     let figs = cmd_figures(&out);
-    let ok = cmd_check(&out, Some(json))?;
+    let ok = cmd_check(&out, Some(json), None)?;
     if let Err(e) = figs {
         eprintln!("track verify: {e:#}");
     }
