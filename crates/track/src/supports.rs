@@ -40,6 +40,10 @@ pub struct SupportShare {
     pub share: Option<f64>,
     /// Those blocks.
     pub blocks: usize,
+    /// The same mean for each wheel alone (P1, P2, ...): a sleeper that carries the first
+    /// wheel and not the last settled under the passage; one that carries none hung from the
+    /// start.
+    pub per_wheel: Vec<Option<f64>>,
     /// Largest block-mean reaction after the load start (N), wheel or not.
     pub max_reaction: f64,
 }
@@ -102,6 +106,7 @@ pub fn shares(
     let rows = moments.iter().map(|m| m.len()).min().unwrap_or(0);
     let block = block.max(1);
     let mut acc = vec![(0.0, 0usize, f64::NEG_INFINITY); sup.len()];
+    let mut per = vec![vec![(0.0, 0usize); wheels.len()]; sup.len()];
     let mut mean_m = vec![0.0; moments.len()];
     let mut start = i0;
     while start + block <= rows {
@@ -127,14 +132,17 @@ pub fn shares(
                 .sum();
             let r_up = resultant + p_in;
             acc[s].2 = acc[s].2.max(r_up);
-            if let Some((_, &p)) = wheels
+            if let Some((j, (_, &p))) = wheels
                 .iter()
                 .zip(&wf)
-                .find(|((_, x), _)| (x[mid] - xd).abs() < near)
+                .enumerate()
+                .find(|(_, ((_, x), _))| (x[mid] - xd).abs() < near)
             {
                 if p > 0.0 {
                     acc[s].0 += r_up / p;
                     acc[s].1 += 1;
+                    per[s][j].0 += r_up / p;
+                    per[s][j].1 += 1;
                 }
             }
         }
@@ -143,12 +151,17 @@ pub fn shares(
     Ok(sup
         .into_iter()
         .zip(acc)
-        .map(|((disk, what), (sum, n, mx))| SupportShare {
+        .zip(per)
+        .map(|(((disk, what), (sum, n, mx)), pw)| SupportShare {
             disk,
             x: meta.rail_disk_x(disk),
             what,
             share: (n > 0).then(|| sum / n as f64),
             blocks: n,
+            per_wheel: pw
+                .into_iter()
+                .map(|(s, n)| (n > 0).then(|| s / n as f64))
+                .collect(),
             max_reaction: mx,
         })
         .collect())
@@ -175,21 +188,35 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
 /// Writes `out/supports.csv` (paper x, what, share, blocks, largest reaction) and returns its
 /// path and a table for the terminal.
 pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, String), PostError> {
-    let mut csv = String::from("paper_x [m],support,share [1],blocks,max_reaction [N]\n");
-    let mut table = String::from("paper x (m)  support          R/P under a wheel  blocks\n");
+    let nw = s.first().map_or(0, |r| r.per_wheel.len());
+    let mut csv = String::from("paper_x [m],support,share [1],blocks,max_reaction [N]");
+    let mut table = String::from("paper x (m)  support          R/P under a wheel  blocks");
+    for j in 1..=nw {
+        let _ = write!(csv, ",share_P{j} [1]");
+        let _ = write!(table, "     P{j}");
+    }
+    csv.push('\n');
+    table.push('\n');
+    let f3 = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_default();
     for r in s {
         let px = run.paper_x(r.x);
-        let share = r.share.map(|v| format!("{v:.3}")).unwrap_or_default();
-        let _ = writeln!(
+        let share = f3(r.share);
+        let _ = write!(
             csv,
             "{px:.3},{},{share},{},{:.1}",
             r.what, r.blocks, r.max_reaction
         );
-        let _ = writeln!(
+        let _ = write!(
             table,
             "{px:10.2}   {:<16} {share:>8}  {:>6}",
             r.what, r.blocks
         );
+        for &v in &r.per_wheel {
+            let _ = write!(csv, ",{}", f3(v));
+            let _ = write!(table, " {:>6}", f3(v));
+        }
+        csv.push('\n');
+        table.push('\n');
     }
     let p = out.join("supports.csv");
     std::fs::write(&p, csv).map_err(|source| PostError::Io {
@@ -283,6 +310,58 @@ mod tests {
         for (k, r) in s.iter().enumerate() {
             assert!((r.max_reaction - react[k]).abs() < 1e-6, "{k}: {r:?}");
         }
+    }
+
+    /// Bond moments of a rail under the point forces `(x, F)` of each row (upward positive).
+    fn moments_of(m: &TrackMeta, rows: &[Vec<(f64, f64)>]) -> Vec<Vec<f64>> {
+        (0..m.rail_n - 1)
+            .map(|k| {
+                let xb = 0.5 * (m.rail_disk_x(k) + m.rail_disk_x(k + 1));
+                rows.iter()
+                    .map(|f| {
+                        f.iter()
+                            .filter(|(x, _)| *x < xb)
+                            .map(|(x, f)| f * (xb - x))
+                            .sum()
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// A sleeper that carries the first wheel and not the second (it settled between them)
+    /// shows it in the per-wheel shares, while the overall share mixes both.
+    #[test]
+    fn per_wheel_shares_tell_a_sleeper_that_settled_under_the_passage() {
+        let m = meta();
+        let (d1, p) = (16, 1.0e5);
+        let x1 = m.rail_disk_x(d1);
+        let (x_lo, x_hi) = (m.rail_disk_x(4), m.rail_disk_x(28));
+        // rows 0..20: wheel 1 over sleeper 1 (reaction 0.41 P), wheel 2 off the rail with no
+        // force; rows 20..40: wheel 1 gone, wheel 2 over sleeper 1 (reaction 0.05 P); the rest
+        // of each wheel's load on the two outer supports
+        let rows: Vec<Vec<(f64, f64)>> = (0..40)
+            .map(|r| {
+                let share = if r < 20 { 0.41 } else { 0.05 };
+                let rest = 0.5 * (1.0 - share) * p;
+                vec![(x_lo, rest), (x1, share * p - p), (x_hi, rest)]
+            })
+            .collect();
+        let mom = moments_of(&m, &rows);
+        let moments: Vec<&[f64]> = mom.iter().map(|v| v.as_slice()).collect();
+        let on = |r: usize| r < 20;
+        let f1: Vec<f64> = (0..40).map(|r| if on(r) { p } else { 0.0 }).collect();
+        let x1s: Vec<f64> = (0..40).map(|r| if on(r) { x1 } else { 99.0 }).collect();
+        let f2: Vec<f64> = (0..40).map(|r| if on(r) { 0.0 } else { p }).collect();
+        let x2s: Vec<f64> = (0..40).map(|r| if on(r) { -99.0 } else { x1 }).collect();
+        let s = shares(&m, &moments, &[(&f1, &x1s), (&f2, &x2s)], 0, 4, 0.1).unwrap();
+        let sl1 = s.iter().find(|r| r.what == "sleeper 1").unwrap();
+        assert_eq!(sl1.per_wheel.len(), 2);
+        assert!((sl1.per_wheel[0].unwrap() - 0.41).abs() < 1e-9, "{sl1:?}");
+        assert!((sl1.per_wheel[1].unwrap() - 0.05).abs() < 1e-9, "{sl1:?}");
+        assert!((sl1.share.unwrap() - 0.23).abs() < 1e-9, "{sl1:?}");
+        let sl0 = s.iter().find(|r| r.what == "sleeper 0").unwrap();
+        assert_eq!(sl0.per_wheel, vec![None, None]);
     }
 
     #[test]
