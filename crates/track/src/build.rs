@@ -1005,16 +1005,19 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         // from the rail (docs/physics.md, "The bed's weight in the geostatic stage")
         let [x0, x1] = geo.bed_x;
         let p = limits.weight / ((x1 - x0) * t.bed.thickness);
-        fdm_t.insert(
-            "geostatic".into(),
-            tbl(vec![(
-                "surcharge",
+        // into the [geostatic] table, keeping whatever else a future fdm_part puts there
+        let g = fdm_t
+            .entry("geostatic")
+            .or_insert_with(|| Value::Table(Table::new()));
+        if let Value::Table(g) = g {
+            g.insert(
+                "surcharge".into(),
                 arr(vec![tbl(vec![
                     ("range", p2(geo.bed_x)),
                     ("pressure", f(p)),
                 ])]),
-            )]),
-        );
+            );
+        }
         notes.push(format!(
             "geostatic stage carries the bed's weight: {p:.4e} Pa on x = [{x0:.3}, {x1:.3}] m ({:.4e} N over a {} m slice)",
             limits.weight, t.bed.thickness
