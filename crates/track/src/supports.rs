@@ -105,7 +105,9 @@ pub fn shares(
     let sup = support_disks(meta)?;
     let rows = moments.iter().map(|m| m.len()).min().unwrap_or(0);
     let block = block.max(1);
-    let mut acc = vec![(0.0, 0usize, f64::NEG_INFINITY); sup.len()];
+    // per support: the largest reaction, and (sum of R / P, blocks) for each wheel; the
+    // overall share is the sums over the wheels
+    let mut max_r = vec![f64::NEG_INFINITY; sup.len()];
     let mut per = vec![vec![(0.0, 0usize); wheels.len()]; sup.len()];
     let mut mean_m = vec![0.0; moments.len()];
     let mut start = i0;
@@ -131,7 +133,7 @@ pub fn shares(
                 .map(|(_, &f)| f)
                 .sum();
             let r_up = resultant + p_in;
-            acc[s].2 = acc[s].2.max(r_up);
+            max_r[s] = max_r[s].max(r_up);
             if let Some((j, (_, &p))) = wheels
                 .iter()
                 .zip(&wf)
@@ -139,8 +141,6 @@ pub fn shares(
                 .find(|(_, ((_, x), _))| (x[mid] - xd).abs() < near)
             {
                 if p > 0.0 {
-                    acc[s].0 += r_up / p;
-                    acc[s].1 += 1;
                     per[s][j].0 += r_up / p;
                     per[s][j].1 += 1;
                 }
@@ -150,19 +150,23 @@ pub fn shares(
     }
     Ok(sup
         .into_iter()
-        .zip(acc)
+        .zip(max_r)
         .zip(per)
-        .map(|(((disk, what), (sum, n, mx)), pw)| SupportShare {
-            disk,
-            x: meta.rail_disk_x(disk),
-            what,
-            share: (n > 0).then(|| sum / n as f64),
-            blocks: n,
-            per_wheel: pw
-                .into_iter()
-                .map(|(s, n)| (n > 0).then(|| s / n as f64))
-                .collect(),
-            max_reaction: mx,
+        .map(|(((disk, what), mx), pw)| {
+            let sum: f64 = pw.iter().map(|w| w.0).sum();
+            let n: usize = pw.iter().map(|w| w.1).sum();
+            SupportShare {
+                disk,
+                x: meta.rail_disk_x(disk),
+                what,
+                share: (n > 0).then(|| sum / n as f64),
+                blocks: n,
+                per_wheel: pw
+                    .into_iter()
+                    .map(|(s, n)| (n > 0).then(|| s / n as f64))
+                    .collect(),
+                max_reaction: mx,
+            }
         })
         .collect())
 }
@@ -280,24 +284,18 @@ mod tests {
         let rows = 40;
         // the wheel stands over sleeper 1 (disk 16) for 20 rows, then over sleeper 2 (disk 20)
         let wheel_disk = |r: usize| if r < 20 { 16 } else { 20 };
-        let nb = m.rail_n - 1;
-        let mut mom = vec![vec![0.0; rows]; nb];
-        for (r, _) in (0..rows).enumerate() {
-            let mut forces: Vec<(f64, f64)> = disks
-                .iter()
-                .zip(react)
-                .map(|(&d, f)| (m.rail_disk_x(d), f))
-                .collect();
-            forces.push((m.rail_disk_x(wheel_disk(r)), -p));
-            for (k, row) in mom.iter_mut().enumerate() {
-                let xb = 0.5 * (m.rail_disk_x(k) + m.rail_disk_x(k + 1));
-                row[r] = forces
+        let forces: Vec<Vec<(f64, f64)>> = (0..rows)
+            .map(|r| {
+                let mut f: Vec<(f64, f64)> = disks
                     .iter()
-                    .filter(|(x, _)| *x < xb)
-                    .map(|(x, f)| f * (xb - x))
-                    .sum();
-            }
-        }
+                    .zip(react)
+                    .map(|(&d, f)| (m.rail_disk_x(d), f))
+                    .collect();
+                f.push((m.rail_disk_x(wheel_disk(r)), -p));
+                f
+            })
+            .collect();
+        let mom = moments_of(&m, &forces);
         let wf = vec![p; rows];
         let wx: Vec<f64> = (0..rows).map(|r| m.rail_disk_x(wheel_disk(r))).collect();
         let moments: Vec<&[f64]> = mom.iter().map(|v| v.as_slice()).collect();
