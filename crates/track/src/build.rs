@@ -681,6 +681,7 @@ fn dem_part(
                     ("ks", f(fa_t.ks)),
                     ("strength", f(fa_t.strength)),
                     ("thickness", f(fa_t.thickness)),
+                    ("damping", f(fa_t.damping)),
                 ])
             })
             .collect();

@@ -175,6 +175,16 @@ pub struct Fasteners {
     pub strength: f64,
     /// Out-of-plane thickness (m): 1.0 gives the 4 kg of the paper.
     pub thickness: f64,
+    /// Critical-damping ratio of the rail-fastener contact (normal and shear), 0.05 like the
+    /// ballast's (the paper gives none for the fastener). Table A2's rail pad, 1.2e8 N/m with
+    /// 5e4 N s/m, is 0.69 on an 11.25 kg rail disk over a sleeper (m_eff 10.9 kg): the
+    /// sensitivity run `scenarios/track/quick-track-pad-damping.toml`.
+    #[serde(default = "d_fastener_damping")]
+    pub damping: f64,
+}
+
+fn d_fastener_damping() -> f64 {
+    0.05
 }
 
 /// One subgrade layer (Table 4).
@@ -467,6 +477,7 @@ impl TrackScenario {
         range("track.fasteners.ks", f.ks, 0.0, 1e13)?;
         pos("track.fasteners.strength", f.strength, 1e15)?;
         pos("track.fasteners.thickness", f.thickness, 100.0)?;
+        range("track.fasteners.damping", f.damping, 0.0, 1.0)?;
         let g = &t.subgrade;
         range("track.subgrade.width", g.width, self.bed_length(), 1000.0)?;
         pos("track.subgrade.depth", g.depth, 1000.0)?;
