@@ -78,7 +78,7 @@ pub fn connect(
     let per = |d: Duration| 1e6 * d.as_secs_f64() / t.steps.max(1) as f64;
     eprintln!(
         "dem: {} in {:.2} s with {}; per step: solver {:.1} us, wire (incl. waiting for the FDM) {:.1} us",
-        steps_done(t.steps, summary.end_step),
+        summary.steps_done(),
         t0.elapsed().as_secs_f64(),
         summary.peer.solver_name,
         per(t.solver),
@@ -110,14 +110,4 @@ pub fn connect(
     .ok();
     eprintln!("dem: outputs in {}", out.display());
     Ok(0)
-}
-
-/// "N steps", or "N steps (to step END)" for a restarted or resumed run, whose end step is not
-/// the number of steps it made.
-fn steps_done(steps: u64, end_step: u64) -> String {
-    if steps == end_step {
-        format!("{steps} steps")
-    } else {
-        format!("{steps} steps (to step {end_step})")
-    }
 }

@@ -114,7 +114,7 @@ pub fn serve(
         let per = |d: Duration| 1e6 * d.as_secs_f64() / t.steps.max(1) as f64;
         let msg = format!(
             "fdm: {} in {:.2} s with {}; per step: solver {:.1} us, wire (incl. waiting for the DEM) {:.1} us",
-            steps_done(t.steps, summary.end_step),
+            summary.steps_done(),
             t0.elapsed().as_secs_f64(),
             summary.peer.solver_name,
             per(t.solver),
@@ -221,14 +221,4 @@ pub fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
         per(dt.wire, dt.steps)
     );
     Ok(0)
-}
-
-/// "N steps", or "N steps (to step END)" for a restarted or resumed run, whose end step is not
-/// the number of steps it made.
-fn steps_done(steps: u64, end_step: u64) -> String {
-    if steps == end_step {
-        format!("{steps} steps")
-    } else {
-        format!("{steps} steps (to step {end_step})")
-    }
 }

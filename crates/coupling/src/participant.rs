@@ -155,6 +155,19 @@ pub struct RunSummary {
     pub timings: Timings,
 }
 
+impl RunSummary {
+    /// "N steps" for the closing line of a run, or "N steps (to step END)" for a restarted or
+    /// resumed one, whose end step is not the number of steps it made.
+    pub fn steps_done(&self) -> String {
+        let (n, end) = (self.timings.steps, self.end_step);
+        if n == end {
+            format!("{n} steps")
+        } else {
+            format!("{n} steps (to step {end})")
+        }
+    }
+}
+
 /// Wall time of one side's stepping loop, split in two (STYLE: each stage timed). In the
 /// strict loop one step takes T = T_fdm + T_dem + T_comm; each side measures its own solver
 /// time, and `wire` includes waiting for the peer's solver, so the communication share of a

@@ -126,6 +126,9 @@ fn restart_from_coordinated_checkpoint_is_bit_identical() {
     let rest = sched(2_000);
     let (f2, _) = run_tcp(&mut bed2, &mut block2, dt, &rest);
     assert_eq!(f2.end_step, 2_000);
+    // the closing line counts the steps each run made, and names the end of the restarted one
+    assert_eq!(f.steps_done(), "2000 steps");
+    assert_eq!(f2.steps_done(), "1000 steps (to step 2000)");
     assert_eq!(bits(&bed.state.x), bits(&bed2.state.x));
     assert_eq!(bits(&bed.state.v), bits(&bed2.state.v));
     assert_eq!(
