@@ -183,8 +183,9 @@ pub struct Fasteners {
     pub damping: f64,
 }
 
+/// The DEM's ballast damping (Table 1), from its one definition.
 fn d_fastener_damping() -> f64 {
-    0.05
+    dem::world::Material::ballast().damping_normal
 }
 
 /// One subgrade layer (Table 4).
