@@ -23,7 +23,7 @@
 //! linked `dem` / `fdm` crates accept them ([`Caps`]); otherwise the builder falls back to
 //! what exists (fastener disks inside the sleeper clumps, pinned rail supports) and says so.
 
-use crate::loads::{moving_load, run_vtdm, LoadError, MovingLoad};
+use crate::loads::{moving_load, run_vtdm, with_stabilising_passes, LoadError, MovingLoad};
 use crate::meta::{SensorNames, SurfaceLine, Thickness, TrackMeta};
 use crate::scenario::{bad, Auto, ScenarioError, Support, TrackScenario};
 use ballast::bed::{Bed, BodyKind, DemSpec};
@@ -890,31 +890,62 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     let last_off = offs_probe[t.load.wheels[0] - 1]
         - offs_probe[t.load.wheels.last().copied().unwrap_or(1) - 1];
     let loaded = (t.load.end_x + last_off - geo.rail_x0) / speed;
-    let duration = t.time.settle + loaded;
-    let mut vt = run_vtdm(
-        &sc.resolve(&t.load.vtdm),
-        t.load.speed_km_h,
-        t.load.vtdm_start + loaded + 1e-3,
-    )?;
+    // stabilising passes: each takes the train's time over the whole rail (its last wheel
+    // leaves the rail's far end as the next train's first wheel enters), at least the
+    // recorded pass's loaded time
+    let passes = t.load.stabilising_passes as usize;
+    let pass_time = ((-2.0 * geo.rail_x0 + last_off) / speed).max(loaded);
+    let load_start = t.time.settle + passes as f64 * pass_time;
+    let duration = load_start + loaded;
+    let forces = |len: f64| -> Result<crate::loads::VtdmForces, BuildError> {
+        let mut vt = run_vtdm(
+            &sc.resolve(&t.load.vtdm),
+            t.load.speed_km_h,
+            t.load.vtdm_start + len + 1e-3,
+        )?;
+        if t.load.lowpass_hz > 0.0 {
+            crate::loads::low_pass(&mut vt, t.load.lowpass_hz)
+                .map_err(|e| bad("track.load.lowpass_hz", t.load.lowpass_hz, &e.to_string()))?;
+        }
+        Ok(vt)
+    };
+    let vt = forces(loaded)?;
     if t.load.lowpass_hz > 0.0 {
-        crate::loads::low_pass(&mut vt, t.load.lowpass_hz)
-            .map_err(|e| bad("track.load.lowpass_hz", t.load.lowpass_hz, &e.to_string()))?;
         notes.push(format!(
             "wheel forces low-passed at {} Hz (zero phase)",
             t.load.lowpass_hz
         ));
     }
-    let load = moving_load(
-        &vt,
-        &t.load.wheels,
-        speed,
-        t.time.settle,
-        t.load.vtdm_start,
-        t.load.ramp,
-        geo.rail_x0,
-        -geo.rail_x0,
-        duration,
-    );
+    let pass = |vt: &crate::loads::VtdmForces, start: f64| {
+        moving_load(
+            vt,
+            &t.load.wheels,
+            speed,
+            start,
+            t.load.vtdm_start,
+            t.load.ramp,
+            geo.rail_x0,
+            -geo.rail_x0,
+            duration,
+        )
+    };
+    let recorded = pass(&vt, load_start);
+    let load = if passes > 0 {
+        // the stabilising trains need the forces until their last wheel leaves the rail; the
+        // recorded pass keeps the forces of a run without them (a longer vtdm run sizes its
+        // track anew, which moves the forces by up to 0.3 %)
+        let vs = forces(pass_time)?;
+        let stab = (0..passes)
+            .map(|p| pass(&vs, t.time.settle + p as f64 * pass_time))
+            .collect();
+        notes.push(format!(
+            "{passes} stabilising pass(es) of {pass_time:.3} s each before the recorded one, \
+             which starts at t = {load_start:.3} s"
+        ));
+        with_stabilising_passes(recorded.clone(), stab)
+    } else {
+        recorded.clone()
+    };
     let mid = t.sleepers.count / 2;
     let x_mid = geo.sleepers[mid].x;
     // a first pass at a small step to measure the stable steps of both sides
@@ -1098,9 +1129,12 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         bed_x: geo.bed_x,
         surface_y: 0.0,
         speed,
-        wheel_offsets: load.wheels.iter().map(|w| w.offset).collect(),
-        first_wheel_x0: load.x0,
-        load_start_time: t.time.settle,
+        // the recorded pass only: the post-processing sees one train
+        wheel_offsets: recorded.wheels.iter().map(|w| w.offset).collect(),
+        first_wheel_x0: recorded.x0,
+        load_start_time: load_start,
+        stabilising_passes: passes,
+        pass_time: if passes > 0 { pass_time } else { 0.0 },
         sensors: SensorNames::default(),
         surface_line: surface_line(sc),
     };

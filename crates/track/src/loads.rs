@@ -215,6 +215,36 @@ pub fn moving_load(
     }
 }
 
+/// Puts `stabilising` passes of the same train before `recorded` (`track.load.stabilising_passes`).
+///
+/// Every pass is a [`moving_load`] of its own, built with its first wheel entering the rail
+/// `pass_time` after the previous pass's (pass p at `settle + p pass_time`, the recorded pass
+/// last). They become one DEM load with pass 0's start: a wheel of pass p lies x0_0 - x0_p
+/// (its pass's delay times the speed) further behind. The recorded pass's wheels come first, so that
+/// the DEM's wheel channels 1..n stay the recorded wheels; the stabilising wheels follow.
+pub fn with_stabilising_passes(recorded: MovingLoad, stabilising: Vec<MovingLoad>) -> MovingLoad {
+    let Some(x0) = stabilising.first().map(|p| p.x0) else {
+        return recorded;
+    };
+    let shift = |l: &MovingLoad, w: &WheelLoad| WheelLoad {
+        offset: w.offset + (x0 - l.x0),
+        ..w.clone()
+    };
+    let mut wheels: Vec<WheelLoad> = recorded
+        .wheels
+        .iter()
+        .map(|w| shift(&recorded, w))
+        .collect();
+    for p in &stabilising {
+        wheels.extend(p.wheels.iter().map(|w| shift(p, w)));
+    }
+    MovingLoad {
+        x0,
+        wheels,
+        ..recorded
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -260,6 +290,47 @@ mod tests {
         let w2 = &m.wheels[1];
         let k = w2.times.iter().position(|&x| x >= 0.15).unwrap();
         assert_eq!(w2.forces[k], 0.0);
+    }
+
+    /// One stabilising pass: the recorded pass is the single-pass load delayed by the pass
+    /// time, on wheel channels 1..n, and the stabilising train runs ahead of it on the same
+    /// rail with the single pass's own timing.
+    #[test]
+    fn a_stabilising_pass_runs_ahead_and_the_recorded_pass_is_the_delayed_single_pass() {
+        let f = fake();
+        let (v, settle, tp) = (20.0, 0.1, 0.8);
+        let single = moving_load(&f, &[1, 2], v, settle, 0.5, 1.0, -6.0, 6.0, 0.9);
+        let rec = moving_load(&f, &[1, 2], v, settle + tp, 0.5, 1.0, -6.0, 6.0, 0.9 + tp);
+        let stab = moving_load(&f, &[1, 2], v, settle, 0.5, 1.0, -6.0, 6.0, 0.9 + tp);
+        let both = with_stabilising_passes(rec, vec![stab]);
+        assert_eq!(both.wheels.len(), 4);
+        assert!((both.x0 - single.x0).abs() < 1e-12);
+        for j in 0..2 {
+            let (r, s, one) = (&both.wheels[j], &both.wheels[j + 2], &single.wheels[j]);
+            // the recorded wheel is the stabilising one, tp later and v tp behind
+            assert!(
+                (r.offset - (one.offset + v * tp)).abs() < 1e-9,
+                "{}",
+                r.offset
+            );
+            assert!((s.offset - one.offset).abs() < 1e-12);
+            let dem = |w: &WheelLoad| dem::loads::Wheel {
+                offset: w.offset,
+                times: w.times.clone(),
+                forces: w.forces.clone(),
+            };
+            let (dr, ds, d1) = (dem(r), dem(s), dem(one));
+            for k in 0..90 {
+                let t = k as f64 * 0.01;
+                assert!((dr.force(t + tp) - d1.force(t)).abs() < 1e-6, "t {t}");
+                assert!((ds.force(t) - d1.force(t)).abs() < 1e-6, "t {t}");
+            }
+            // the stabilising wheel has left the rail (x > 6 m) and carries nothing later
+            assert_eq!(ds.force(settle + tp + 0.05), 0.0);
+        }
+        // no stabilising pass: the recorded load as it is
+        let again = moving_load(&f, &[1, 2], v, settle, 0.5, 1.0, -6.0, 6.0, 0.9);
+        assert_eq!(with_stabilising_passes(again, vec![]), single);
     }
 
     /// Leaving the rail: the force falls with the same ramp over the last metre before the

@@ -107,6 +107,14 @@ pub struct TrackMeta {
     pub first_wheel_x0: f64,
     /// Coupled time at which the load starts (s): the dynamic subgrade stress is the change from here.
     pub load_start_time: f64,
+    /// Trains run over the track before the recorded one (`track.load.stabilising_passes`).
+    /// Their wheels are the DEM's wheel channels after the recorded train's: pass p (1-based)
+    /// has channels p n + 1 ..= (p + 1) n, n = `wheel_offsets.len()`.
+    #[serde(default)]
+    pub stabilising_passes: usize,
+    /// Time between two trains entering the rail (s); 0 without stabilising passes.
+    #[serde(default)]
+    pub pass_time: f64,
     /// Sensor / channel names.
     pub sensors: SensorNames,
     /// The FDM surface line.
@@ -204,6 +212,8 @@ mod tests {
             wheel_offsets: vec![0.0, 2.8, 9.0, 11.8],
             first_wheel_x0: -3.0,
             load_start_time: 0.01,
+            stabilising_passes: 0,
+            pass_time: 0.0,
             sensors: SensorNames::default(),
             surface_line: SurfaceLine {
                 x0: -13.0,

@@ -218,7 +218,11 @@ impl Run {
 
     /// First row at or after the load start: peaks and envelopes are taken from here on.
     pub fn load_start_row(&self) -> usize {
-        let t0 = self.meta.load_start_time;
+        self.row_at(self.meta.load_start_time)
+    }
+
+    /// The first history row at or after time `t0` (the last row if none).
+    pub fn row_at(&self, t0: f64) -> usize {
         self.time()
             .iter()
             .position(|&t| t >= t0 - 1e-12)

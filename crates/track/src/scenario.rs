@@ -327,6 +327,15 @@ pub struct Load {
     /// (Hz); 0 (default): the forces as computed, with the 0.04 m short wave (556 Hz at 80 km/h).
     #[serde(default)]
     pub lowpass_hz: f64,
+    /// Passes of the same train over the coupled track before the recorded one (default 0).
+    /// Traffic stabilisation: the bed under each sleeper compacts under the running load with
+    /// the rail on its fasteners, which the sleeper presses of `track.bed.preload` (each
+    /// sleeper alone, on a rigid floor) do not do. Each pass adds the time the train takes to
+    /// cross the whole rail (rail length plus the train's length, over the speed): the next
+    /// train enters the rail as the previous one leaves it. The recordings, figures and cases
+    /// are of the last pass.
+    #[serde(default)]
+    pub stabilising_passes: u32,
 }
 
 /// `[track.output]`.
@@ -612,6 +621,12 @@ impl TrackScenario {
         range("track.load.vtdm_start", l.vtdm_start, 0.0, 100.0)?;
         range("track.load.ramp", l.ramp, 0.0, 100.0)?;
         range("track.load.lowpass_hz", l.lowpass_hz, 0.0, 4000.0)?;
+        range(
+            "track.load.stabilising_passes",
+            l.stabilising_passes as f64,
+            0.0,
+            20.0,
+        )?;
         let x_rail0 = -0.5 * rail_len;
         if !(l.end_x.is_finite() && l.end_x > x_rail0) {
             return Err(bad(

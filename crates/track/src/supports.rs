@@ -46,6 +46,10 @@ pub struct SupportShare {
     pub per_wheel: Vec<Option<f64>>,
     /// Largest block-mean reaction after the load start (N), wheel or not.
     pub max_reaction: f64,
+    /// The share under each stabilising train (`track.load.stabilising_passes`: pass 1, 2,
+    /// ...), before the recorded one that `share` is of; empty without them. A sleeper whose
+    /// share falls from pass to pass keeps settling under traffic.
+    pub per_pass: Vec<Option<f64>>,
 }
 
 /// The supports along the rail: the sleepers' rail disks (the disk nearest each sleeper) and
@@ -166,27 +170,63 @@ pub fn shares(
                     .map(|(s, n)| (n > 0).then(|| s / n as f64))
                     .collect(),
                 max_reaction: mx,
+                per_pass: Vec::new(),
             }
         })
         .collect())
 }
 
-/// The shares of a finished run: 2 ms blocks, a wheel within 0.1 m.
+/// A wheel's (force, x) history.
+type Series<'a> = (&'a [f64], &'a [f64]);
+
+/// The DEM wheel channels (1-based) of the train of pass `pass` (0-based, in time order) among
+/// `passes` stabilising trains and the recorded one (pass `passes`), n wheels each: the build
+/// puts the recorded train first (channels 1..=n, what the rest of the post-processing reads),
+/// then the stabilising trains in time order.
+pub fn train_channels(n: usize, passes: usize, pass: usize) -> std::ops::Range<usize> {
+    let slot = if pass >= passes { 0 } else { pass + 1 };
+    slot * n + 1..(slot + 1) * n + 1
+}
+
+/// The shares of a finished run: 2 ms blocks, a wheel within 0.1 m; with stabilising passes
+/// also each stabilising train's share (`per_pass`).
 pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
     let m = &run.meta;
     let mut moments = Vec::with_capacity(m.rail_n.saturating_sub(1));
     for k in 0..m.rail_n.saturating_sub(1) {
         moments.push(run.dem_channel(&format!("rail_m.{k}"), "support shares")?);
     }
-    let mut wheels = Vec::new();
-    for j in 1..=m.wheel_offsets.len() {
-        wheels.push((
-            run.dem_channel(&format!("wheel.{j}.force"), "support shares")?,
-            run.dem_channel(&format!("wheel.{j}.x"), "support shares")?,
-        ));
-    }
+    let n = m.wheel_offsets.len();
+    let train = |pass: usize| -> Result<Vec<Series<'_>>, PostError> {
+        train_channels(n, m.stabilising_passes, pass)
+            .map(|j| {
+                Ok((
+                    run.dem_channel(&format!("wheel.{j}.force"), "support shares")?,
+                    run.dem_channel(&format!("wheel.{j}.x"), "support shares")?,
+                ))
+            })
+            .collect()
+    };
     let block = (2e-3 * run.history_rate()).round() as usize;
-    shares(m, &moments, &wheels, run.load_start_row(), block, 0.1)
+    let recorded = m.stabilising_passes;
+    let mut out = shares(
+        m,
+        &moments,
+        &train(recorded)?,
+        run.load_start_row(),
+        block,
+        0.1,
+    )?;
+    // the stabilising trains: each from its own start (its blocks aligned as a single
+    // run's), counted only while its wheels are on the rail
+    for p in 0..m.stabilising_passes {
+        let t_p = m.load_start_time - (recorded - p) as f64 * m.pass_time;
+        let s = shares(m, &moments, &train(p)?, run.row_at(t_p), block, 0.1)?;
+        for (o, sp) in out.iter_mut().zip(s) {
+            o.per_pass.push(sp.share);
+        }
+    }
+    Ok(out)
 }
 
 /// Writes `out/supports.csv` (paper x, what, share, blocks, largest reaction) and returns its
@@ -198,6 +238,11 @@ pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, Stri
     for j in 1..=nw {
         let _ = write!(csv, ",share_P{j} [1]");
         let _ = write!(table, "     P{j}");
+    }
+    let np = s.first().map_or(0, |r| r.per_pass.len());
+    for p in 1..=np {
+        let _ = write!(csv, ",share_pass{p} [1]");
+        let _ = write!(table, "  pass{p}");
     }
     csv.push('\n');
     table.push('\n');
@@ -215,7 +260,7 @@ pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, Stri
             "{px:10.2}   {:<16} {share:>8}  {:>6}",
             r.what, r.blocks
         );
-        for &v in &r.per_wheel {
+        for &v in r.per_wheel.iter().chain(&r.per_pass) {
             let _ = write!(csv, ",{}", f3(v));
             let _ = write!(table, " {:>6}", f3(v));
         }
@@ -260,6 +305,8 @@ mod tests {
             wheel_offsets: vec![0.0],
             first_wheel_x0: 0.0,
             load_start_time: 0.0,
+            stabilising_passes: 0,
+            pass_time: 0.0,
             sensors: SensorNames::default(),
             surface_line: SurfaceLine {
                 x0: 0.0,
@@ -329,6 +376,16 @@ mod tests {
 
     /// A sleeper that carries the first wheel and not the second (it settled between them)
     /// shows it in the per-wheel shares, while the overall share mixes both.
+    #[test]
+    fn trains_are_found_on_their_wheel_channels() {
+        // no stabilising pass: the recorded train on 1..=4
+        assert_eq!(train_channels(4, 0, 0), 1..5);
+        // two before it: the recorded one still on 1..=2, the first stabilising train next
+        assert_eq!(train_channels(2, 2, 2), 1..3);
+        assert_eq!(train_channels(2, 2, 0), 3..5);
+        assert_eq!(train_channels(2, 2, 1), 5..7);
+    }
+
     #[test]
     fn per_wheel_shares_tell_a_sleeper_that_settled_under_the_passage() {
         let m = meta();

@@ -288,3 +288,69 @@ fn fastener_damping_reaches_the_rail_fastener_contacts() {
     assert_eq!(m.world.pair_props.len(), 5);
     assert!(m.world.pair_props.iter().all(|p| p.damping == [0.69, 0.69]));
 }
+
+#[test]
+fn stabilising_passes_run_ahead_of_the_recorded_pass() {
+    let one = |extra: &str| {
+        let q = quick_text().replacen("[track.load]", &format!("[track.load]\n{extra}"), 1);
+        let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
+        let dir = std::env::temp_dir().join(format!(
+            "track-build-sp-{}-{}",
+            std::process::id(),
+            extra.len()
+        ));
+        let b = build(&sc, &dir, false).unwrap();
+        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+        let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        (cs, meta)
+    };
+    let (c0, m0) = one("");
+    let (c1, m1) = one("stabilising_passes = 1");
+    let (l0, l1) = (
+        c0.dem.moving_load.as_ref().unwrap(),
+        c1.dem.moving_load.as_ref().unwrap(),
+    );
+    // the train crosses the whole 7.2 m rail and its own 2.8 m: 10 m at 80 km/h
+    let v = 80.0 / 3.6;
+    let tp = 10.0 / v;
+    assert!((m1.load_start_time - (m0.load_start_time + tp)).abs() < 1e-9);
+    assert!((c1.dem.run.duration - (c0.dem.run.duration + tp)).abs() < 1e-9);
+    // the post-processing sees the recorded train only, at the same place at t0
+    assert_eq!(m1.wheel_offsets, m0.wheel_offsets);
+    let at_t0 = |m: &track::meta::TrackMeta| m.first_wheel_x0 + m.speed * m.load_start_time;
+    assert!((at_t0(&m1) - at_t0(&m0)).abs() < 1e-9);
+    // DEM wheels: the recorded pass first (channels 1, 2), then the stabilising train
+    assert_eq!(l0.wheels.len(), 2);
+    assert_eq!(l1.wheels.len(), 4);
+    let dem = |w: &dem::scenario::WheelSection| dem::loads::Wheel {
+        offset: w.offset,
+        times: w.times.clone(),
+        forces: w.forces.clone(),
+    };
+    for j in 0..2 {
+        let (single, rec, stab) = (
+            dem(&l0.wheels[j]),
+            dem(&l1.wheels[j]),
+            dem(&l1.wheels[j + 2]),
+        );
+        assert!((rec.offset - (single.offset + v * tp)).abs() < 1e-9);
+        assert!((stab.offset - single.offset).abs() < 1e-12);
+        let mut loaded = 0;
+        for k in 0..450 {
+            let t = m0.load_start_time + k as f64 * 1e-3;
+            // the recorded pass: the single pass's forces, tp later
+            assert!((rec.force(t + tp) - single.force(t)).abs() < 1e-6, "t {t}");
+            if single.force(t) > 1e3 {
+                loaded += 1;
+            }
+        }
+        assert!(loaded > 100, "wheel {j} hardly loaded");
+        // the stabilising train has left the rail when the recorded one enters
+        assert_eq!(stab.force(m1.load_start_time + 1e-3), 0.0);
+        assert!(stab.force(m0.load_start_time + 0.2) > 5e4);
+    }
+    let q = quick_text().replacen("[track.load]", "[track.load]\nstabilising_passes = 50", 1);
+    let e = err_of(&q);
+    assert!(e.contains("track.load.stabilising_passes"), "{e}");
+}

@@ -39,6 +39,8 @@ fn meta() -> TrackMeta {
         wheel_offsets: vec![0.0, 2.8, 9.0, 11.8],
         first_wheel_x0: 4.2 - 22.222 * 0.2,
         load_start_time: T0,
+        stabilising_passes: 0,
+        pass_time: 0.0,
         sensors: SensorNames::default(),
         surface_line: SurfaceLine {
             x0: -1.0,

@@ -58,7 +58,9 @@ enum Cmd {
         until: Option<f64>,
     },
     /// The rail-seat reaction of every sleeper and spring as a share of the wheel load over it
-    /// (hanging sleepers carry near 0); writes OUT/supports.csv.
+    /// (hanging sleepers carry near 0), under each wheel of the recorded train and, after
+    /// stabilising passes, under each earlier train (columns pass1, pass2, ...); writes
+    /// OUT/supports.csv.
     Supports { out: PathBuf },
     /// Run the quick track (or with --full the paper's) end to end and write the report.
     Verify {
