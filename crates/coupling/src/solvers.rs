@@ -1055,6 +1055,7 @@ impl DemCoupled {
         };
         let mut pipe = DemPipeline::new();
         pipe.moving_loads = m.moving_loads;
+        pipe.relevel = m.relevel;
         let c = &sc.coupling;
         let wheels = pipe.moving_loads.first().map_or(0, |l| l.wheels.len());
         let moments = if m.record_moments {
@@ -1462,8 +1463,10 @@ impl DemSide for DemCoupled {
         // whose forces differ only after the checkpoint continues as if it had run so from
         // the start)
         let loads = std::mem::take(&mut self.pipe.moving_loads);
+        let relevel = self.pipe.relevel.take();
         self.pipe = p;
         self.pipe.moving_loads = loads;
+        self.pipe.relevel = relevel;
         self.steps = s;
         self.first_wall = first;
         self.n_walls = n;

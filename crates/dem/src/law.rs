@@ -50,8 +50,9 @@ pub fn dashpot(m_eff: f64, k: f64, zeta: f64, gamma: f64) -> f64 {
 /// Shear, incremental: F_s <- F_s - ks * v_t * dt; slip when |F_s| > mu * F_ref, where F_ref is
 /// the elastic normal force (PFC) or |F_n| with `coulomb_on_total` (LAMMPS); the shear dashpot
 /// -c_s v_t acts only while not sliding (PFC default). A contact bond (`bond_strength` =
-/// Some((tensile N, shear N))) takes tension and does not slip until either strength is
-/// reached; then it breaks and the contact continues as an ordinary one.
+/// Some((tensile N, shear N, rest overlap m))) takes tension and does not slip until either
+/// strength is reached; then it breaks and the contact continues as an ordinary one. Its normal
+/// force is kn (overlap - rest): zero at the rest overlap, 0 (touching) unless re-levelled.
 /// `props` = (kn, ks, mu). Returns (force on j, torque on the body of i, of j).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -66,7 +67,7 @@ pub fn linear_slip_disks(
     kj: &Kin,
     dt: f64,
     coulomb_on_total: bool,
-    bond_strength: Option<(f64, f64)>,
+    bond_strength: Option<(f64, f64, f64)>,
 ) -> [f64; 4] {
     let [kn, ks, mu] = *props;
     let d = [xj[0] - xi[0], xj[1] - xi[1]];
@@ -89,11 +90,12 @@ pub fn linear_slip_disks(
     let vn = vr[0] * n[0] + vr[1] * n[1];
     let t = [-n[1], n[0]];
     let vt = vr[0] * t[0] + vr[1] * t[1];
-    let fn_el = kn * overlap;
-    let fn_tot = fn_el - c.cn * vn;
+    // a contact bond carries no normal force at its rest overlap (0 unless re-levelled)
+    let rest = bond_strength.map_or(0.0, |b| b.2);
+    let mut fn_el = kn * (overlap - rest);
     let mut fs = c.fs - ks * vt * dt;
     let mut fsd = -c.cs * vt;
-    if let Some((ns, ss)) = bond_strength {
+    if let Some((ns, ss, _)) = bond_strength {
         if -fn_el >= ns || fs.abs() >= ss {
             c.bond |= BROKEN_BIT;
             bonded = false;
@@ -101,8 +103,11 @@ pub fn linear_slip_disks(
                 c.fs = 0.0;
                 return [0.0; 4];
             }
+            // broken: an ordinary contact from here, touching at zero overlap
+            fn_el = kn * overlap;
         }
     }
+    let fn_tot = fn_el - c.cn * vn;
     if !bonded {
         let fref = if coulomb_on_total {
             fn_tot.abs()
@@ -312,6 +317,28 @@ mod tests {
         assert_relative_eq!(f[0], 1e6 * 0.001, max_relative = 1e-12);
         assert_eq!(f[1], 0.0);
         assert_eq!([f[2], f[3]], [0.0, 0.0]);
+    }
+
+    /// A contact bond pulls and pushes about its rest overlap: kn (overlap - rest).
+    #[test]
+    fn a_contact_bond_carries_no_force_at_its_rest_overlap() {
+        let kin = |x: f64| Kin {
+            x: [x, 0.0],
+            v: [0.0; 2],
+            w: 0.0,
+        };
+        let (k0, k1) = (kin(0.0), kin(0.019));
+        let f = |rest: f64| {
+            let mut c = contact();
+            let bond = Some((1e10, 1e10, rest));
+            linear_slip_disks(
+                &mut c, &PROPS, k0.x, 0.01, &k0, k1.x, 0.01, &k1, 1e-6, false, bond,
+            )[0]
+        };
+        // overlap 1 mm: 1e3 N on j along +x at rest 0, none at rest 1 mm, tension at 2 mm
+        assert_relative_eq!(f(0.0), 1e3, max_relative = 1e-12);
+        assert!(f(0.001).abs() < 1e-9, "{}", f(0.001));
+        assert_relative_eq!(f(0.002), -1e3, max_relative = 1e-9);
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub mod law;
 pub mod loads;
 pub mod measure;
 pub mod pipeline;
+pub mod relevel;
 pub mod scenario;
 pub mod verify;
 pub mod world;

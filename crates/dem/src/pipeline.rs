@@ -148,6 +148,11 @@ pub struct DemPipeline {
     pub frozen: Vec<u32>,
     /// Moving loads applied in the loads stage.
     pub moving_loads: Vec<MovingLoad>,
+    /// Re-levelling of the fasteners, applied at the start of a step inside its windows (from
+    /// the scenario, like the moving loads; its effect, the bonds' rest overlaps, is in the
+    /// world and so in a checkpoint).
+    #[serde(skip)]
+    pub relevel: Option<crate::relevel::Relevel>,
     ref_disk: Vec<[f64; 2]>,
     ref_wall: Vec<[[f64; 2]; 2]>,
     max_disp: f64,
@@ -191,6 +196,9 @@ impl DemPipeline {
     /// Advances the world by one step of `params.dt`.
     pub fn step(&mut self, params: &StepParams, world: &mut DemWorld) -> Result<(), DemError> {
         let mut t0 = Instant::now();
+        if let Some(r) = &self.relevel {
+            r.apply(world, params.dt);
+        }
         if let Some(y) = params.freeze_below {
             let n_before = self.frozen.len();
             let b = &mut world.bodies;
@@ -299,7 +307,11 @@ impl DemPipeline {
                                 BondKind::Contact {
                                     normal_strength,
                                     shear_strength,
-                                } => Some((normal_strength, shear_strength)),
+                                } => Some((
+                                    normal_strength,
+                                    shear_strength,
+                                    bonds.state[c.bond as usize].rest,
+                                )),
                                 BondKind::Parallel(_) => None,
                             }
                         } else {

@@ -410,6 +410,26 @@ pub struct Scenario {
     /// Spring-dashpot supports of rail disks.
     #[serde(default)]
     pub springs: Vec<SpringSection>,
+    /// Re-levelling windows of the fasteners.
+    #[serde(default)]
+    pub relevel: Option<RelevelSection>,
+}
+
+/// `[relevel]`: windows in which every fastener's rest overlap relaxes so that it carries
+/// `force` ([`crate::relevel`]): hanging sleepers settle onto their ballast and the rail is
+/// fastened anew over them. Put the windows where no wheel is on the rail.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RelevelSection {
+    /// Time windows [from, to] (s).
+    pub windows: Vec<[f64; 2]>,
+    /// Normal force each fastener relaxes to (N, compression positive): the rail's weight per
+    /// seat.
+    pub force: f64,
+    /// Relaxation time (s); 0 (default): the fastener carries exactly `force` throughout the
+    /// window, and a hanging sleeper falls onto its ballast freely.
+    #[serde(default)]
+    pub tau: f64,
 }
 
 /// What a scenario builds.
@@ -437,6 +457,8 @@ pub struct Model {
     pub rail_bonds: Vec<usize>,
     /// `rail.record_moments`.
     pub record_moments: bool,
+    /// `[relevel]` of the fasteners.
+    pub relevel: Option<crate::relevel::Relevel>,
 }
 
 /// Parses TOML text; the error names the key and the line.
@@ -766,6 +788,7 @@ impl Scenario {
             ..StepParams::default()
         };
         crate::check_dt(&w, r.dt, r.skin)?;
+        let relevel = self.relevel_of(&fasteners)?;
         Ok(Model {
             world: w,
             params,
@@ -778,7 +801,57 @@ impl Scenario {
             fasteners,
             rail_bonds,
             record_moments: self.rail.as_ref().is_some_and(|r| r.record_moments),
+            relevel,
         })
+    }
+
+    /// The checked `[relevel]` over the built fasteners.
+    fn relevel_of(
+        &self,
+        fasteners: &[(u32, u32, usize)],
+    ) -> Result<Option<crate::relevel::Relevel>, DemError> {
+        let Some(r) = &self.relevel else {
+            return Ok(None);
+        };
+        if fasteners.is_empty() {
+            return Err(DemError::Scenario(
+                "relevel: there are no [[fasteners]] to re-level".into(),
+            ));
+        }
+        let mut last = f64::NEG_INFINITY;
+        for (k, w) in r.windows.iter().enumerate() {
+            if !(w[0].is_finite() && w[1].is_finite() && w[0] < w[1] && w[0] >= last) {
+                return Err(DemError::Scenario(format!(
+                    "relevel.windows[{k}] = {w:?}: give [from, to] with from < to, after the \
+                     previous window"
+                )));
+            }
+            last = w[1];
+        }
+        if !(r.force.is_finite() && r.force >= 0.0) {
+            return Err(DemError::Value {
+                path: "relevel.force".into(),
+                value: r.force,
+                allowed: ">= 0 N".into(),
+            });
+        }
+        if !(r.tau.is_finite() && r.tau >= 0.0) {
+            return Err(DemError::Value {
+                path: "relevel.tau".into(),
+                value: r.tau,
+                allowed: ">= 0 s".into(),
+            });
+        }
+        Ok(Some(crate::relevel::Relevel {
+            bonds: fasteners
+                .iter()
+                .zip(&self.fasteners)
+                .map(|(&(_, _, b), f)| (b, f.kn))
+                .collect(),
+            windows: r.windows.clone(),
+            force: r.force,
+            tau: r.tau,
+        }))
     }
 
     /// Checks the fasteners and adds one material per fastener (its density; contact

@@ -412,6 +412,9 @@ pub struct BondState {
     pub f: [f64; 2],
     /// Torques on the bodies of a and b of the last step (N m).
     pub tq: [f64; 2],
+    /// Contact bonds: the overlap (m) at which the bond carries no normal force, 0 (touching)
+    /// until a re-levelling window moves it ([`crate::relevel`]).
+    pub rest: f64,
 }
 
 /// Bonds between disks with their state.

@@ -510,3 +510,63 @@ fn verify_cases_of_the_track_features_pass() {
     }
     assert_eq!(v.len(), 5);
 }
+
+/// Re-levelling (`[relevel]`): a sleeper hanging from a pinned rail by three undamped
+/// fasteners falls freely in a window with force = 0 (the fasteners carry nothing: its fall is
+/// v0 t + g t^2 / 2), and after the window hangs again from the fasteners about their new rest
+/// overlap, which has followed it down.
+#[test]
+fn relevel_lets_a_hanging_sleeper_fall_and_fastens_it_anew() {
+    let text = fastened("free")
+        .replace("local_damping = 0.7\n", "")
+        .replace("n = 3\n", "n = 3\npinned = [0, 1, 2]\n")
+        .replace("thickness = 1.0\n", "thickness = 1.0\ndamping = 0.0\n")
+        + "\n[relevel]\nwindows = [[0.01, 0.03]]\nforce = 0.0\n";
+    let mut m = dem::scenario::parse(&text).unwrap().build().unwrap();
+    let b = m.clumps[0].1;
+    let mut p = DemPipeline::new();
+    p.relevel = m.relevel.clone();
+    let dt = m.params.dt;
+    let mut y_start = f64::NAN;
+    let mut v_start = f64::NAN;
+    let mut y_end = f64::NAN;
+    for k in 0..25_000 {
+        let t = k as f64 * dt;
+        if (t - 0.01).abs() < 0.5 * dt {
+            y_start = m.world.bodies.pos[b][1];
+            // (it rings at 160 Hz about its hanging position: undamped fasteners)
+            v_start = m.world.bodies.vel[b][1];
+            // hanging: the fasteners hold the sleeper's weight in tension
+            let rest: f64 = m
+                .fasteners
+                .iter()
+                .map(|f| m.world.bonds.state[f.2].rest)
+                .sum();
+            assert_eq!(rest, 0.0);
+        }
+        if (t - 0.03).abs() < 0.5 * dt {
+            y_end = m.world.bodies.pos[b][1];
+        }
+        p.step(&m.params, &mut m.world).unwrap();
+    }
+    let fall = y_start - y_end;
+    let free = 0.5 * 9.81 * 0.02f64.powi(2) - v_start * 0.02;
+    assert!((fall - free).abs() < 2e-3 * free, "fell {fall} vs {free}");
+    // the rest overlaps followed the fall: about -(fall + weight stretch) each
+    for f in &m.fasteners {
+        let rest = m.world.bonds.state[f.2].rest;
+        assert!(
+            (rest + fall).abs() < 0.05 * fall,
+            "rest {rest} vs fall {fall}"
+        );
+    }
+    // after the window the sleeper hangs again: it oscillates about y_end - weight stretch,
+    // a few tenths of a millimetre, instead of falling on
+    let y = m.world.bodies.pos[b][1];
+    assert!((y - y_end).abs() < 2e-3, "{y} vs {y_end}");
+    let e = err(&format!(
+        "{}\n[relevel]\nwindows = [[0.02, 0.01]]\nforce = 0.0\n",
+        ""
+    ));
+    assert!(e.contains("relevel"), "{e}");
+}

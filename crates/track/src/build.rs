@@ -135,6 +135,18 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> BuildError + '_ {
 /// neighbour-list rebuild every few steps.
 pub const FREEZE_DEPTH: f64 = 0.3;
 
+/// The rail's mass per metre (kg/m): paper Table 2's 75 kg/m rail, 11.25 kg per 0.15 m disk.
+pub const RAIL_MASS_PER_M: f64 = 75.0;
+
+/// Share of `track.load.relevel_time` in which the fasteners are re-set; the rest lets the
+/// track ring down before the next train.
+pub const RELEVEL_SHARE: f64 = 0.6;
+
+/// The force each fastener is re-set to: the rail's weight per seat (N).
+pub fn relevel_force(sc: &TrackScenario) -> f64 {
+    RAIL_MASS_PER_M * sc.track.sleepers.spacing * 9.81
+}
+
 pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, String), BuildError> {
     let t = &sc.track;
     let len = sc.bed_length();
@@ -894,7 +906,8 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     // leaves the rail's far end as the next train's first wheel enters), at least the
     // recorded pass's loaded time
     let passes = t.load.stabilising_passes as usize;
-    let pass_time = ((-2.0 * geo.rail_x0 + last_off) / speed).max(loaded);
+    let relevel = t.load.relevel_time;
+    let pass_time = ((-2.0 * geo.rail_x0 + last_off) / speed).max(loaded) + relevel;
     let load_start = t.time.settle + passes as f64 * pass_time;
     let duration = load_start + loaded;
     let forces = |len: f64| -> Result<crate::loads::VtdmForces, BuildError> {
@@ -942,6 +955,14 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             "{passes} stabilising pass(es) of {pass_time:.3} s each before the recorded one, \
              which starts at t = {load_start:.3} s"
         ));
+        if relevel > 0.0 {
+            notes.push(format!(
+                "fasteners re-levelled in the first {:.3} s of the {relevel:.3} s between two \
+                 trains, to the rail's weight per seat ({:.1} N)",
+                RELEVEL_SHARE * relevel,
+                relevel_force(sc)
+            ));
+        }
         with_stabilising_passes(recorded.clone(), stab)
     } else {
         recorded.clone()
@@ -1028,7 +1049,24 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     } else {
         0
     };
-    let dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
+    let mut dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
+    if relevel > 0.0 && passes > 0 {
+        // before each train after the first, when no wheel is on the rail: the previous train
+        // left it `relevel` before the next one enters
+        let windows = (1..=passes)
+            .map(|p| {
+                let start = t.time.settle + p as f64 * pass_time;
+                fa(&[start - relevel, start - (1.0 - RELEVEL_SHARE) * relevel])
+            })
+            .collect();
+        dem_t.insert(
+            "relevel".into(),
+            tbl(vec![
+                ("windows", arr(windows)),
+                ("force", f(relevel_force(sc))),
+            ]),
+        );
+    }
     let mut fdm_t = fdm_part(sc, caps, fdm_dt, x_mid, &mut notes);
     if t.subgrade.bed_surcharge {
         // the subgrade starts in equilibrium with the bed resting on it: without this it

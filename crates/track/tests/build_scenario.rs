@@ -354,3 +354,55 @@ fn stabilising_passes_run_ahead_of_the_recorded_pass() {
     let e = err_of(&q);
     assert!(e.contains("track.load.stabilising_passes"), "{e}");
 }
+
+#[test]
+fn relevel_windows_lie_between_the_trains() {
+    let q = quick_text().replacen(
+        "[track.load]",
+        "[track.load]\nstabilising_passes = 2\nrelevel_time = 0.05",
+        1,
+    );
+    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
+    let dir = std::env::temp_dir().join(format!("track-build-rl-{}", std::process::id()));
+    let b = build(&sc, &dir, false).unwrap();
+    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let v = 80.0 / 3.6;
+    // the gap between two trains grows by the re-levelling time
+    let tp = 10.0 / v + 0.05;
+    assert!((meta.pass_time - tp).abs() < 1e-9, "{}", meta.pass_time);
+    let m = cs.dem.build().unwrap();
+    let r = m.relevel.as_ref().expect("a [relevel] section");
+    assert_eq!(r.bonds.len(), 5, "every fastener");
+    // the rail's weight per 0.6 m seat of the 75 kg/m rail
+    assert!((r.force - 75.0 * 0.6 * 9.81).abs() < 1e-9);
+    assert_eq!(r.windows.len(), 2);
+    let load = cs.dem.moving_load.as_ref().unwrap();
+    for (p, w) in r.windows.iter().enumerate() {
+        let start = meta.load_start_time - (1 - p) as f64 * tp;
+        assert!((w[0] - (start - 0.05)).abs() < 1e-9 && (w[1] - (start - 0.02)).abs() < 1e-9);
+        // no wheel of any train carries a force in the window
+        for wh in &load.wheels {
+            let dw = dem::loads::Wheel {
+                offset: wh.offset,
+                times: wh.times.clone(),
+                forces: wh.forces.clone(),
+            };
+            for k in 0..=10 {
+                let t = w[0] + (w[1] - w[0]) * k as f64 / 10.0;
+                assert!(
+                    dw.force(t).abs() < 1e-6,
+                    "window {p} at {t}: {}",
+                    dw.force(t)
+                );
+            }
+        }
+    }
+    // re-levelling needs trains before the recorded one
+    let e = err_of(&quick_text().replacen("[track.load]", "[track.load]\nrelevel_time = 0.05", 1));
+    assert!(
+        e.contains("track.load.relevel_time") && e.contains("stabilising_passes"),
+        "{e}"
+    );
+}
