@@ -956,6 +956,8 @@ pub struct DemCoupled {
     sensors: Vec<(usize, [f64; 2])>,
     /// Rail bonds whose moments are recorded.
     moments: Vec<usize>,
+    /// Fastener bonds whose rail-seat loads are recorded, with their kn (N/m).
+    fasteners: Vec<(usize, f64)>,
     /// History channels (names, units), in the order of the rows.
     pub channels: Vec<(String, String)>,
     /// DEM steps between history rows and snapshots (the scenario's exchange steps times
@@ -978,11 +980,13 @@ pub type DemState = (DemWorld, DemPipeline, u64, u32, u32);
 /// `.vx`, `.vy`, `.ax`, `.ay`, then per wheel of the moving load (j = 1..) `wheel.<j>.force`
 /// (N, downward positive) and `wheel.<j>.x` (m).
 /// then with `rail.record_moments` `rail_m.<k>` (N m, positive sagging) for the parallel bond
-/// between rail disks k and k+1, k = 0..n-2.
+/// between rail disks k and k+1, k = 0..n-2, and `fastener.<k>.force` (N, compression
+/// positive: the rail-seat load) for the fasteners in the scenario order.
 pub fn dem_channels_for(
     sensors: &[dem::scenario::Sensor],
     wheels: usize,
     moments: usize,
+    fasteners: usize,
 ) -> Vec<(String, String)> {
     let mut ch = dem_channels();
     for s in sensors {
@@ -1003,6 +1007,9 @@ pub fn dem_channels_for(
     }
     for k in 0..moments {
         ch.push((format!("rail_m.{k}"), "N m".into()));
+    }
+    for k in 0..fasteners {
+        ch.push((format!("fastener.{k}.force"), "N".into()));
     }
     ch
 }
@@ -1063,7 +1070,17 @@ impl DemCoupled {
         } else {
             Vec::new()
         };
-        let channels = dem_channels_for(&m.sensors, wheels, moments.len());
+        // the rail-seat loads go with the rail moments (the track runs)
+        let fasteners: Vec<(usize, f64)> = if m.record_moments {
+            m.fasteners
+                .iter()
+                .zip(&m.fastener_kn)
+                .map(|(f, &kn)| (f.2, kn))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let channels = dem_channels_for(&m.sensors, wheels, moments.len(), fasteners.len());
         let sensors = m
             .sensors
             .iter()
@@ -1095,6 +1112,7 @@ impl DemCoupled {
             sleeper,
             sensors,
             moments,
+            fasteners,
             channels,
             history_every: c.history_every * k,
             snapshot_every: c.snapshot_every * k,
@@ -1168,6 +1186,9 @@ impl DemCoupled {
         }
         for &k in &self.moments {
             row.push(dem::measure::beam_moment(w, k));
+        }
+        for &(b, kn) in &self.fasteners {
+            row.push(dem::measure::contact_bond_force(w, b, kn));
         }
         row
     }

@@ -107,6 +107,26 @@ pub fn beam_moment(w: &DemWorld, k: usize) -> f64 {
     }
 }
 
+/// Normal overlap (m) of the two disks of bond `k`: r_a + r_b - their distance (negative apart).
+pub fn bond_overlap(w: &DemWorld, k: usize) -> f64 {
+    let [a, b] = w.bonds.pair[k];
+    let (pa, pb) = (w.disks.pos[a as usize], w.disks.pos[b as usize]);
+    let dist = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
+    w.disks.radius[a as usize] + w.disks.radius[b as usize] - dist
+}
+
+/// Elastic normal force (N, compression positive) of the contact bond `k` of normal stiffness
+/// `kn`: kn (overlap - rest), as the contact law computes it (without the dashpot); 0 once
+/// broken. For a fastener it is the rail-seat load: the rail's weight per seat at rest on a
+/// seated sleeper, a tension about the sleeper's weight when the sleeper hangs from the rail.
+pub fn contact_bond_force(w: &DemWorld, k: usize, kn: f64) -> f64 {
+    if w.bonds.state[k].broken {
+        0.0
+    } else {
+        kn * (bond_overlap(w, k) - w.bonds.state[k].rest)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

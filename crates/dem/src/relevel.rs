@@ -44,12 +44,8 @@ impl Relevel {
             return;
         }
         let a = if self.tau > dt { dt / self.tau } else { 1.0 };
-        let d = &world.disks;
         for &(b, kn) in &self.bonds {
-            let [i, j] = world.bonds.pair[b];
-            let (pi, pj) = (d.pos[i as usize], d.pos[j as usize]);
-            let dist = ((pj[0] - pi[0]).powi(2) + (pj[1] - pi[1]).powi(2)).sqrt();
-            let overlap = d.radius[i as usize] + d.radius[j as usize] - dist;
+            let overlap = crate::measure::bond_overlap(world, b);
             let s = &mut world.bonds.state[b];
             s.rest += (overlap - self.force / kn - s.rest) * a;
         }

@@ -453,6 +453,8 @@ pub struct Model {
     pub sensors: Vec<Sensor>,
     /// Fasteners as (fastener disk, rail disk, bond index), in the scenario order.
     pub fasteners: Vec<(u32, u32, usize)>,
+    /// The fasteners' normal stiffness (N/m), in the same order.
+    pub fastener_kn: Vec<f64>,
     /// Parallel bond k between rail disks k and k+1 (bond indices).
     pub rail_bonds: Vec<usize>,
     /// `rail.record_moments`.
@@ -798,6 +800,7 @@ impl Scenario {
             rail: rail_ids,
             circles,
             sensors,
+            fastener_kn: self.fasteners.iter().map(|f| f.kn).collect(),
             fasteners,
             rail_bonds,
             record_moments: self.rail.as_ref().is_some_and(|r| r.record_moments),

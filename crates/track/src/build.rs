@@ -908,7 +908,10 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     let passes = t.load.stabilising_passes as usize;
     let relevel = t.load.relevel_time;
     let pass_time = ((-2.0 * geo.rail_x0 + last_off) / speed).max(loaded) + relevel;
-    let load_start = t.time.settle + passes as f64 * pass_time;
+    // re-levelling comes before every train, the first one included: the first train enters
+    // `relevel` after the settling
+    let first_train = t.time.settle + relevel;
+    let load_start = first_train + passes as f64 * pass_time;
     let duration = load_start + loaded;
     let forces = |len: f64| -> Result<crate::loads::VtdmForces, BuildError> {
         let mut vt = run_vtdm(
@@ -943,26 +946,26 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         )
     };
     let recorded = pass(&vt, load_start);
+    if relevel > 0.0 {
+        notes.push(format!(
+            "fasteners re-levelled in the first {:.3} s of the {relevel:.3} s before each train, \
+             to the rail's weight per seat ({:.1} N)",
+            RELEVEL_SHARE * relevel,
+            relevel_force(sc)
+        ));
+    }
     let load = if passes > 0 {
         // the stabilising trains need the forces until their last wheel leaves the rail; the
         // recorded pass keeps the forces of a run without them (a longer vtdm run sizes its
         // track anew, which moves the forces by up to 0.3 %)
         let vs = forces(pass_time)?;
         let stab = (0..passes)
-            .map(|p| pass(&vs, t.time.settle + p as f64 * pass_time))
+            .map(|p| pass(&vs, first_train + p as f64 * pass_time))
             .collect();
         notes.push(format!(
             "{passes} stabilising pass(es) of {pass_time:.3} s each before the recorded one, \
              which starts at t = {load_start:.3} s"
         ));
-        if relevel > 0.0 {
-            notes.push(format!(
-                "fasteners re-levelled in the first {:.3} s of the {relevel:.3} s between two \
-                 trains, to the rail's weight per seat ({:.1} N)",
-                RELEVEL_SHARE * relevel,
-                relevel_force(sc)
-            ));
-        }
         with_stabilising_passes(recorded.clone(), stab)
     } else {
         recorded.clone()
@@ -1050,12 +1053,12 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         0
     };
     let mut dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
-    if relevel > 0.0 && passes > 0 {
-        // before each train after the first, when no wheel is on the rail: the previous train
-        // left it `relevel` before the next one enters
-        let windows = (1..=passes)
+    if relevel > 0.0 {
+        // before each train, when no wheel is on the rail: the bed has settled, or the previous
+        // train left the rail `relevel` before the next one enters
+        let windows = (0..=passes)
             .map(|p| {
-                let start = t.time.settle + p as f64 * pass_time;
+                let start = first_train + p as f64 * pass_time;
                 fa(&[start - relevel, start - (1.0 - RELEVEL_SHARE) * relevel])
             })
             .collect();

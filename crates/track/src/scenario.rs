@@ -336,11 +336,13 @@ pub struct Load {
     /// are of the last pass.
     #[serde(default)]
     pub stabilising_passes: u32,
-    /// Re-levelling between the trains (s; default 0: none; needs `stabilising_passes`): each
-    /// gap between two trains grows by this time, in the first 60 % of which every fastener is
-    /// re-set (`dem::relevel`): a sleeper that hangs from the rail after the traffic settles
-    /// onto its ballast, and the rail is fastened anew over the settled sleepers, as the
-    /// maintenance of a real track re-levels it. With 0.05 s a hanging sleeper can fall 4 mm.
+    /// Re-levelling before every train (s; default 0: none): the settling and each gap between
+    /// two trains grow by this time, in the first 60 % of which every fastener is re-set
+    /// (`dem::relevel`): a sleeper that hangs from the rail (as built on the subgrade, or after
+    /// the traffic) settles onto its ballast, and the rail is fastened anew over the seated
+    /// sleepers, as a track is laid and as its maintenance re-levels it. Give 0.2 s: on the
+    /// quick track a hanging sleeper took 0.06 s to sink 1.2 mm onto its ballast (with 0.05 s
+    /// it was still sinking).
     #[serde(default)]
     pub relevel_time: f64,
 }
@@ -635,13 +637,6 @@ impl TrackScenario {
             20.0,
         )?;
         range("track.load.relevel_time", l.relevel_time, 0.0, 1.0)?;
-        if l.relevel_time > 0.0 && l.stabilising_passes == 0 {
-            return Err(bad(
-                "track.load.relevel_time",
-                l.relevel_time,
-                "re-levels between trains: needs track.load.stabilising_passes >= 1",
-            ));
-        }
         let x_rail0 = -0.5 * rail_len;
         if !(l.end_x.is_finite() && l.end_x > x_rail0) {
             return Err(bad(

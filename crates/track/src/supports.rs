@@ -50,6 +50,14 @@ pub struct SupportShare {
     /// ...), before the recorded one that `share` is of; empty without them. A sleeper whose
     /// share falls from pass to pass keeps settling under traffic.
     pub per_pass: Vec<Option<f64>>,
+    /// A sleeper's rail-seat load (its fastener's `fastener.<k>.force`, N, compression
+    /// positive) at rest as each train enters the rail, in time order (the recorded train
+    /// last): the rail's weight per seat on a seated sleeper, a tension of about the sleeper's
+    /// weight on one that hangs from the rail. Empty for the supports beyond the bed and for runs
+    /// without the channels.
+    pub seat_rest: Vec<f64>,
+    /// A sleeper's largest rail-seat load under the recorded train (N).
+    pub seat_max: Option<f64>,
 }
 
 /// The supports along the rail: the sleepers' rail disks (the disk nearest each sleeper) and
@@ -171,6 +179,8 @@ pub fn shares(
                     .collect(),
                 max_reaction: mx,
                 per_pass: Vec::new(),
+                seat_rest: Vec::new(),
+                seat_max: None,
             }
         })
         .collect())
@@ -226,6 +236,25 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
             o.per_pass.push(sp.share);
         }
     }
+    // the rail-seat loads of the sleepers (runs since 15 December afternoon)
+    let t = run.time();
+    let i0 = run.load_start_row();
+    let starts: Vec<usize> = (0..=recorded)
+        .map(|p| run.row_at(m.load_start_time - (recorded - p) as f64 * m.pass_time))
+        .collect();
+    for o in out.iter_mut() {
+        let Some(k) = o.what.strip_prefix("sleeper ") else {
+            continue;
+        };
+        let Ok(f) = run.dem_channel(&format!("fastener.{k}.force"), "rail-seat loads") else {
+            continue;
+        };
+        o.seat_rest = starts.iter().map(|&i| f[i.min(f.len() - 1)]).collect();
+        o.seat_max = f[i0.min(t.len())..]
+            .iter()
+            .copied()
+            .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))));
+    }
     Ok(out)
 }
 
@@ -243,6 +272,16 @@ pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, Stri
     for p in 1..=np {
         let _ = write!(csv, ",share_pass{p} [1]");
         let _ = write!(table, "  pass{p}");
+    }
+    // rail-seat loads: at rest before each train (pass1.., the recorded one last), the largest
+    let nr = s.iter().map(|r| r.seat_rest.len()).max().unwrap_or(0);
+    if nr > 0 {
+        for p in 1..=nr {
+            let _ = write!(csv, ",seat_rest_train{p} [N]");
+            let _ = write!(table, "  rest{p} (kN)");
+        }
+        let _ = write!(csv, ",seat_max [N]");
+        let _ = write!(table, "  max (kN)");
     }
     csv.push('\n');
     table.push('\n');
@@ -263,6 +302,27 @@ pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, Stri
         for &v in r.per_wheel.iter().chain(&r.per_pass) {
             let _ = write!(csv, ",{}", f3(v));
             let _ = write!(table, " {:>6}", f3(v));
+        }
+        if nr > 0 {
+            for p in 0..nr {
+                match r.seat_rest.get(p) {
+                    Some(v) => {
+                        let _ = write!(csv, ",{v:.1}");
+                        let _ = write!(table, " {:>11.3}", v / 1e3);
+                    }
+                    None => {
+                        csv.push(',');
+                        let _ = write!(table, " {:>11}", "");
+                    }
+                }
+            }
+            match r.seat_max {
+                Some(v) => {
+                    let _ = write!(csv, ",{v:.1}");
+                    let _ = write!(table, " {:>9.2}", v / 1e3);
+                }
+                None => csv.push(','),
+            }
         }
         csv.push('\n');
         table.push('\n');

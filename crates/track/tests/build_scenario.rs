@@ -356,7 +356,7 @@ fn stabilising_passes_run_ahead_of_the_recorded_pass() {
 }
 
 #[test]
-fn relevel_windows_lie_between_the_trains() {
+fn relevel_windows_lie_before_every_train() {
     let q = quick_text().replacen(
         "[track.load]",
         "[track.load]\nstabilising_passes = 2\nrelevel_time = 0.05",
@@ -369,18 +369,19 @@ fn relevel_windows_lie_between_the_trains() {
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     let v = 80.0 / 3.6;
-    // the gap between two trains grows by the re-levelling time
+    // the settling and the gap between two trains grow by the re-levelling time
     let tp = 10.0 / v + 0.05;
     assert!((meta.pass_time - tp).abs() < 1e-9, "{}", meta.pass_time);
+    assert!((meta.load_start_time - (sc.track.time.settle + 0.05 + 2.0 * tp)).abs() < 1e-9);
     let m = cs.dem.build().unwrap();
     let r = m.relevel.as_ref().expect("a [relevel] section");
     assert_eq!(r.bonds.len(), 5, "every fastener");
     // the rail's weight per 0.6 m seat of the 75 kg/m rail
     assert!((r.force - 75.0 * 0.6 * 9.81).abs() < 1e-9);
-    assert_eq!(r.windows.len(), 2);
+    assert_eq!(r.windows.len(), 3, "before each of the three trains");
     let load = cs.dem.moving_load.as_ref().unwrap();
     for (p, w) in r.windows.iter().enumerate() {
-        let start = meta.load_start_time - (1 - p) as f64 * tp;
+        let start = meta.load_start_time - (2 - p) as f64 * tp;
         assert!((w[0] - (start - 0.05)).abs() < 1e-9 && (w[1] - (start - 0.02)).abs() < 1e-9);
         // no wheel of any train carries a force in the window
         for wh in &load.wheels {
@@ -399,10 +400,6 @@ fn relevel_windows_lie_between_the_trains() {
             }
         }
     }
-    // re-levelling needs trains before the recorded one
-    let e = err_of(&quick_text().replacen("[track.load]", "[track.load]\nrelevel_time = 0.05", 1));
-    assert!(
-        e.contains("track.load.relevel_time") && e.contains("stabilising_passes"),
-        "{e}"
-    );
+    // the first window comes after the bed's settling
+    assert!(r.windows[0][0] >= sc.track.time.settle - 1e-12);
 }

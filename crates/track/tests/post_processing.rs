@@ -50,6 +50,12 @@ fn meta() -> TrackMeta {
     }
 }
 
+/// Rail-seat load of fastener k (N): the rail's weight per seat at rest, 1000 (k + 1) N more
+/// at the bump's peak.
+fn seat_load(k: usize, t: f64) -> f64 {
+    441.0 + 1000.0 * (k + 1) as f64 * bump(t)
+}
+
 fn bump(t: f64) -> f64 {
     (-((t - 0.2) / 0.03).powi(2)).exp()
 }
@@ -101,6 +107,9 @@ fn write_histories(dir: &Path, omit: Omit, fdm_time_shift: f64) {
     for k in 0..RAIL_N - 1 {
         names.push(format!("rail_m.{k}"));
     }
+    for k in 0..13 {
+        names.push(format!("fastener.{k}.force"));
+    }
     let names: Vec<String> = names
         .into_iter()
         .filter(|n| !omit.0.contains(&n.as_str()))
@@ -118,6 +127,7 @@ fn write_histories(dir: &Path, omit: Omit, fdm_time_shift: f64) {
                 "ballast_015.ay" => 3.0 * sin(30.0, t) + 5.0 * sin(1500.0, t),
                 "ballast_030.ay" => 2.0 * sin(30.0, t),
                 n if n.starts_with("rail_m.") => moment(n[7..].parse().unwrap(), t),
+                n if n.starts_with("fastener.") => seat_load(n[9..n.len() - 6].parse().unwrap(), t),
                 n if n.ends_with(".force") => 125e3 + 10e3 * sin(7.0, t),
                 _ => 0.0,
             })
@@ -561,5 +571,39 @@ fn snapshot_series_follow_their_resumed_continuations() {
         ["a0.vtu", "a1.vtu", "b0.vtu", "b1.vtu", "c0.vtu", "c1.vtu"]
     );
     assert_eq!(track::figures::nearest(&s, 0.31), 3);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// `track supports` reads each sleeper's rail-seat load: at rest as the train enters, and its
+/// largest under the train (the synthetic rail reaches sleeper 0 only).
+#[test]
+fn supports_give_the_rail_seat_loads() {
+    let dir = tmp("supports-seat");
+    write_histories(&dir, Omit(&[]), 0.0);
+    let run = track::recordings::Run::load(&dir).unwrap();
+    let s = track::supports::support_shares(&run).unwrap();
+    let sl: Vec<_> = s.iter().filter(|r| r.what.starts_with("sleeper")).collect();
+    assert_eq!(sl.len(), 1, "{s:?}");
+    assert_eq!(sl[0].seat_rest.len(), 1);
+    assert!(
+        (sl[0].seat_rest[0] - 441.0).abs() < 1e-6,
+        "{:?}",
+        sl[0].seat_rest
+    );
+    let max = sl[0].seat_max.unwrap();
+    assert!((max - 1441.0).abs() < 1.0, "{max}");
+    // the springs beyond the bed have no fastener
+    assert!(s
+        .iter()
+        .filter(|r| !r.what.starts_with("sleeper"))
+        .all(|r| r.seat_rest.is_empty()));
+    let (_, table) = track::supports::write(&dir, &run, &s).unwrap();
+    assert!(table.contains("rest1 (kN)"), "{table}");
+    let csv = std::fs::read_to_string(dir.join("supports.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("seat_rest_train1 [N],seat_max [N]"));
     std::fs::remove_dir_all(dir).ok();
 }
