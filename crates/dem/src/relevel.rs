@@ -1,5 +1,6 @@
-//! Re-levelling the fasteners between trains: what a track gets from maintenance after
-//! traffic has settled its sleepers unevenly.
+//! Re-levelling the fasteners: the rail fastened anew over sleepers that rest on their ballast,
+//! as a track is laid and as its maintenance re-levels it after traffic has settled its
+//! sleepers unevenly.
 //!
 //! A fastener is a contact bond between a fastener disk on the sleeper and a rail disk; its
 //! normal force is kn (overlap - rest). Under traffic the ballast under some sleepers compacts
