@@ -237,7 +237,6 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
         }
     }
     // the rail-seat loads of the sleepers (runs since 15 December afternoon)
-    let t = run.time();
     let i0 = run.load_start_row();
     let starts: Vec<usize> = (0..=recorded)
         .map(|p| run.row_at(m.load_start_time - (recorded - p) as f64 * m.pass_time))
@@ -249,8 +248,11 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
         let Ok(f) = run.dem_channel(&format!("fastener.{k}.force"), "rail-seat loads") else {
             continue;
         };
+        if f.is_empty() {
+            continue;
+        }
         o.seat_rest = starts.iter().map(|&i| f[i.min(f.len() - 1)]).collect();
-        o.seat_max = f[i0.min(t.len())..]
+        o.seat_max = f[i0.min(f.len())..]
             .iter()
             .copied()
             .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))));
