@@ -141,6 +141,12 @@ pub enum MetaError {
 }
 
 impl TrackMeta {
+    /// Time at which train `pass` (0-based in time order; pass `stabilising_passes` is the
+    /// recorded one) enters the rail (s).
+    pub fn train_start(&self, pass: usize) -> f64 {
+        self.load_start_time - (self.stabilising_passes as f64 - pass as f64) * self.pass_time
+    }
+
     /// Reads `path` (normally `OUT/track-meta.json`).
     pub fn read(path: &Path) -> Result<TrackMeta, MetaError> {
         let text = std::fs::read_to_string(path).map_err(|source| MetaError::Io {

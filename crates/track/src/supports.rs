@@ -230,8 +230,14 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
     // the stabilising trains: each from its own start (its blocks aligned as a single
     // run's), counted only while its wheels are on the rail
     for p in 0..m.stabilising_passes {
-        let t_p = m.load_start_time - (recorded - p) as f64 * m.pass_time;
-        let s = shares(m, &moments, &train(p)?, run.row_at(t_p), block, 0.1)?;
+        let s = shares(
+            m,
+            &moments,
+            &train(p)?,
+            run.row_at(m.train_start(p)),
+            block,
+            0.1,
+        )?;
         for (o, sp) in out.iter_mut().zip(s) {
             o.per_pass.push(sp.share);
         }
@@ -239,7 +245,7 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
     // the rail-seat loads of the sleepers (runs since 15 December afternoon)
     let i0 = run.load_start_row();
     let starts: Vec<usize> = (0..=recorded)
-        .map(|p| run.row_at(m.load_start_time - (recorded - p) as f64 * m.pass_time))
+        .map(|p| run.row_at(m.train_start(p)))
         .collect();
     for o in out.iter_mut() {
         let Some(k) = o.what.strip_prefix("sleeper ") else {

@@ -289,28 +289,33 @@ fn fastener_damping_reaches_the_rail_fastener_contacts() {
     assert!(m.world.pair_props.iter().all(|p| p.damping == [0.69, 0.69]));
 }
 
+/// The quick track with `extra` keys in `[track.load]`, compiled in a folder of its own (`tag`):
+/// the scenario, the compiled coupled scenario, its built DEM model and the track meta.
+fn compile_quick(
+    extra: &str,
+    tag: &str,
+) -> (
+    TrackScenario,
+    coupling::solvers::CoupledScenario,
+    dem::scenario::Model,
+    track::meta::TrackMeta,
+) {
+    let q = quick_text().replacen("[track.load]", &format!("[track.load]\n{extra}"), 1);
+    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
+    let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
+    let b = build(&sc, &dir, false).unwrap();
+    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let m = cs.dem.build().unwrap();
+    (sc, cs, m, meta)
+}
+
 #[test]
 fn stabilising_passes_run_ahead_of_the_recorded_pass() {
-    let one = |extra: &str| {
-        let q = quick_text().replacen("[track.load]", &format!("[track.load]\n{extra}"), 1);
-        let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-        let dir = std::env::temp_dir().join(format!(
-            "track-build-sp-{}-{}",
-            std::process::id(),
-            extra.len()
-        ));
-        let b = build(&sc, &dir, false).unwrap();
-        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
-        let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
-        std::fs::remove_dir_all(&dir).ok();
-        (cs, meta)
-    };
-    let (c0, m0) = one("");
-    let (c1, m1) = one("stabilising_passes = 1");
-    let (l0, l1) = (
-        c0.dem.moving_load.as_ref().unwrap(),
-        c1.dem.moving_load.as_ref().unwrap(),
-    );
+    let (_, c0, d0, m0) = compile_quick("", "sp0");
+    let (_, c1, d1, m1) = compile_quick("stabilising_passes = 1", "sp1");
+    let (l0, l1) = (&d0.moving_loads[0], &d1.moving_loads[0]);
     // the train crosses the whole 7.2 m rail and its own 2.8 m: 10 m at 80 km/h
     let v = 80.0 / 3.6;
     let tp = 10.0 / v;
@@ -323,17 +328,8 @@ fn stabilising_passes_run_ahead_of_the_recorded_pass() {
     // DEM wheels: the recorded pass first (channels 1, 2), then the stabilising train
     assert_eq!(l0.wheels.len(), 2);
     assert_eq!(l1.wheels.len(), 4);
-    let dem = |w: &dem::scenario::WheelSection| dem::loads::Wheel {
-        offset: w.offset,
-        times: w.times.clone(),
-        forces: w.forces.clone(),
-    };
     for j in 0..2 {
-        let (single, rec, stab) = (
-            dem(&l0.wheels[j]),
-            dem(&l1.wheels[j]),
-            dem(&l1.wheels[j + 2]),
-        );
+        let (single, rec, stab) = (&l0.wheels[j], &l1.wheels[j], &l1.wheels[j + 2]);
         assert!((rec.offset - (single.offset + v * tp)).abs() < 1e-9);
         assert!((stab.offset - single.offset).abs() < 1e-12);
         let mut loaded = 0;
@@ -357,39 +353,23 @@ fn stabilising_passes_run_ahead_of_the_recorded_pass() {
 
 #[test]
 fn relevel_windows_lie_before_every_train() {
-    let q = quick_text().replacen(
-        "[track.load]",
-        "[track.load]\nstabilising_passes = 2\nrelevel_time = 0.05",
-        1,
-    );
-    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-rl-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
-    let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
+    let (sc, _, m, meta) = compile_quick("stabilising_passes = 2\nrelevel_time = 0.05", "rl");
     let v = 80.0 / 3.6;
     // the settling and the gap between two trains grow by the re-levelling time
     let tp = 10.0 / v + 0.05;
     assert!((meta.pass_time - tp).abs() < 1e-9, "{}", meta.pass_time);
     assert!((meta.load_start_time - (sc.track.time.settle + 0.05 + 2.0 * tp)).abs() < 1e-9);
-    let m = cs.dem.build().unwrap();
     let r = m.relevel.as_ref().expect("a [relevel] section");
     assert_eq!(r.bonds.len(), 5, "every fastener");
     // the rail's weight per 0.6 m seat of the 75 kg/m rail
     assert!((r.force - 75.0 * 0.6 * 9.81).abs() < 1e-9);
     assert_eq!(r.windows.len(), 3, "before each of the three trains");
-    let load = cs.dem.moving_load.as_ref().unwrap();
+    let load = &m.moving_loads[0];
     for (p, w) in r.windows.iter().enumerate() {
         let start = meta.load_start_time - (2 - p) as f64 * tp;
         assert!((w[0] - (start - 0.05)).abs() < 1e-9 && (w[1] - (start - 0.02)).abs() < 1e-9);
         // no wheel of any train carries a force in the window
-        for wh in &load.wheels {
-            let dw = dem::loads::Wheel {
-                offset: wh.offset,
-                times: wh.times.clone(),
-                forces: wh.forces.clone(),
-            };
+        for dw in &load.wheels {
             for k in 0..=10 {
                 let t = w[0] + (w[1] - w[0]) * k as f64 / 10.0;
                 assert!(
