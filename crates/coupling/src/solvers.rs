@@ -1226,9 +1226,13 @@ impl DemCoupled {
     }
 
     /// The contacts with interface segments of the last DEM step (force on the walls, N).
+    /// The interface forces of the last DEM step: the disks' contacts with the interface
+    /// walls, then the springs that stand on them (each foot at its point, -F_y times its
+    /// share: the spring pushes the surface down as it holds the rail up).
     pub fn step_contacts(&self) -> impl Iterator<Item = SegmentContact> + '_ {
         let (lo, hi) = (self.first_wall, self.first_wall + self.n_walls);
-        self.world
+        let w = &self.world;
+        let contacts = w
             .contacts
             .wall
             .iter()
@@ -1237,7 +1241,22 @@ impl DemCoupled {
                 segment: c.wall - lo,
                 point: c.point,
                 force: [-c.f[0], -c.f[1]],
-            })
+            });
+        let feet = w
+            .springs
+            .feet
+            .iter()
+            .zip(&w.springs.force)
+            .flat_map(move |(feet, &f)| {
+                feet.iter()
+                    .filter(move |ft| ft.wall >= lo && ft.wall < hi && f != 0.0)
+                    .map(move |ft| SegmentContact {
+                        segment: ft.wall - lo,
+                        point: ft.point(&w.walls),
+                        force: [0.0, -f * ft.weight],
+                    })
+            });
+        contacts.chain(feet)
     }
 
     /// One DEM step: the wheel forces at its time, contacts, motion, outputs.
@@ -1391,6 +1410,10 @@ impl DemSide for DemCoupled {
         }
         self.n_walls = desc.segments.len() as u32;
         self.segments = desc.segments.clone();
+        // springs with a footprint stand on the subgrade surface from here on
+        self.world
+            .stand_springs_on_walls(self.first_wall..self.first_wall + self.n_walls)
+            .map_err(|e| format!("{e}"))?;
         Ok(())
     }
     fn set_interface(&mut self, coords: &[[f64; 2]], velocities: &[[f64; 2]]) {

@@ -269,3 +269,84 @@ fn coupled_errors_name_the_full_key() {
         "{m}"
     );
 }
+
+/// The rail of [`DEM`] with springs under its end disks (x = -0.6 and 0.6 m) standing on a
+/// 0.2 m footprint of the interface.
+fn sprung_on_interface() -> DemCoupled {
+    let dem = format!(
+        "{DEM}\n[[dem.springs]]\nrail_disk = 0\nk = 1e6\nc = 2e3\nfootprint = 0.2\n\n\
+         [[dem.springs]]\nrail_disk = 8\nk = 1e6\nc = 2e3\nfootprint = 0.2\n"
+    );
+    let sc = CoupledScenario::from_toml(&with_dem(&dem)).unwrap();
+    DemCoupled::new(&sc, None).unwrap()
+}
+
+/// A flat interface of `n` points from x = -1 to 1 m at height y.
+fn flat(n: usize, y: f64) -> proto::InterfaceDescription {
+    let coords: Vec<[f64; 2]> = (0..n)
+        .map(|i| [-1.0 + 2.0 * i as f64 / (n - 1) as f64, y])
+        .collect();
+    proto::InterfaceDescription {
+        ids: (0..n as u32).collect(),
+        coords,
+        segments: (0..n as u32 - 1).map(|i| [i, i + 1]).collect(),
+    }
+}
+
+/// Springs that stand on the interface (`footprint`): their ground end follows the interface
+/// points, and what they push on the ground goes to the FDM with the disks' contacts, in the
+/// feet's shares on the segments under them: the interface forces of the springs sum to minus
+/// the springs' forces on the rail, step by step.
+#[test]
+fn springs_stand_on_the_interface_and_load_it() {
+    let mut d = sprung_on_interface();
+    let desc = flat(21, 0.0);
+    d.set_up_interface(&desc).unwrap();
+    // 0.2 m at 0.1 m segments, centred on a grid point: two feet of half each
+    for k in 0..2 {
+        let feet = &d.world.springs.feet[k];
+        assert_eq!(feet.len(), 2, "{feet:?}");
+        assert!(feet.iter().all(|f| (f.weight - 0.5).abs() < 1e-12));
+    }
+    // the interface sinks by 1 mm and stays there
+    let low: Vec<[f64; 2]> = desc.coords.iter().map(|p| [p[0], p[1] - 1e-3]).collect();
+    d.set_interface(&low, &vec![[0.0; 2]; low.len()]);
+    for k in 0..2 {
+        assert!((d.world.spring_ground(k).0 + 1e-3).abs() < 1e-15);
+    }
+    d.begin().unwrap();
+    for _ in 0..200 {
+        d.advance().unwrap();
+        let sum: f64 = d
+            .interface_contacts()
+            .iter()
+            .filter(|c| c.point[1] < -5e-4)
+            .map(|c| c.force[1])
+            .sum();
+        let springs: f64 = d.world.springs.force.iter().sum();
+        assert!(springs != 0.0);
+        assert!(
+            (sum + springs).abs() < 1e-12 * springs.abs(),
+            "interface {sum} N, springs {springs} N"
+        );
+    }
+    // the sunken ground pulls the rail ends down: the springs pull (F < 0) at first
+    assert!(d.world.springs.force.iter().all(|&f| f < 0.0));
+}
+
+/// A spring whose footprint runs off the interface is refused when the FDM describes it.
+#[test]
+fn a_spring_off_the_interface_is_refused() {
+    let mut d = sprung_on_interface();
+    let desc = flat(11, 0.0);
+    let narrow = proto::InterfaceDescription {
+        ids: desc.ids[3..8].to_vec(),
+        coords: desc.coords[3..8].to_vec(),
+        segments: (0..4).map(|i| [i, i + 1]).collect(),
+    };
+    let e = d.set_up_interface(&narrow).unwrap_err().to_string();
+    assert!(
+        e.contains("springs[0].footprint: 0.2 m under x = -0.600 m"),
+        "{e}"
+    );
+}

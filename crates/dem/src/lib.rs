@@ -21,8 +21,8 @@ pub use loads::{MovingLoad, Wheel};
 pub use measure::Circle;
 pub use pipeline::{check_dt, critical_dt, stable_dt, DemPipeline, Stage, StepParams, Timers};
 pub use world::{
-    mass_properties, BodyId, BondKind, DemWorld, Material, Motion, PairProps, ParallelBondSpec,
-    Springs, WallId, WallMotion, NONE,
+    mass_properties, BodyId, BondKind, DemWorld, Foot, Material, Motion, PairProps,
+    ParallelBondSpec, Springs, WallId, WallMotion, NONE,
 };
 
 /// Errors of the DEM library.

@@ -451,11 +451,19 @@ impl DemPipeline {
             for ml in &self.moving_loads {
                 ml.apply(world, world.time, &mut self.loads);
             }
-            let sp = &world.springs;
-            for k in 0..sp.len() {
+            for k in 0..world.springs.len() {
+                let (ug, vg) = world.spring_ground(k);
+                let sp = &world.springs;
                 let b = sp.body[k] as usize;
                 let (y, vy) = (world.bodies.pos[b][1], world.bodies.vel[b][1]);
-                self.loads[b][1] -= sp.k[k] * (y - sp.y0[k]) + sp.c[k] * vy;
+                let f = -sp.k[k] * (y - sp.y0[k] - ug) - sp.c[k] * (vy - vg);
+                self.loads[b][1] += f;
+                world.springs.force[k] = f;
+                // the walls it stands on take the reaction
+                for i in 0..world.springs.feet[k].len() {
+                    let ft = world.springs.feet[k][i];
+                    world.walls.force[ft.wall as usize][1] -= f * ft.weight;
+                }
             }
         }
         t0 = self.timers.add(Stage::Loads, t0);

@@ -339,6 +339,11 @@ pub struct SpringSection {
     /// Dashpot (N s/m).
     #[serde(default)]
     pub c: f64,
+    /// Width (m) of the coupling interface the spring stands on, centred under the disk: in a
+    /// coupled run its ground end moves with the subgrade surface there and the surface takes
+    /// its force. 0 (default), and in a DEM run alone: the fixed ground.
+    #[serde(default)]
+    pub footprint: f64,
 }
 
 /// `[[sensors]]`: a body whose motion is recorded (coupled runs: channels `<name>.ux`, `.uy`,
@@ -713,7 +718,13 @@ impl Scenario {
             positive(&format!("{p}.k"), sp.k)?;
             non_negative(&format!("{p}.c"), sp.c)?;
             let b = w.disks.body[disk as usize];
-            w.add_spring(crate::BodyId(b), sp.k, sp.c)?;
+            let i = w.add_spring(crate::BodyId(b), sp.k, sp.c)?;
+            w.set_spring_footprint(i, sp.footprint).map_err(|_| {
+                DemError::Scenario(format!(
+                    "{p}.footprint = {}: must be finite and >= 0 (m)",
+                    sp.footprint
+                ))
+            })?;
         }
         for (k, pl) in self.point_loads.iter().enumerate() {
             let p = format!("point_loads[{k}]");

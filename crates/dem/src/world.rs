@@ -462,8 +462,11 @@ pub struct PairProps {
     pub damping: [f64; 2],
 }
 
-/// Vertical spring-dashpots from bodies to the fixed ground (rail supports beyond the
-/// ballast bed): F_y = -k (y - y0) - c v_y on the body, pulling and pushing.
+/// Vertical spring-dashpots from bodies to the ground (rail supports beyond the ballast
+/// bed): F_y = -k (y - y0 - u_g) - c (v_y - v_g) on the body, pulling and pushing. The ground
+/// end is fixed (u_g = v_g = 0) unless the spring stands on wall segments ([`Foot`]): then
+/// u_g and v_g are the weighted vertical displacement and velocity of its feet, and the walls
+/// receive -F_y in those weights (a coupled run: the spring stands on the subgrade surface).
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Springs {
     /// Body.
@@ -474,6 +477,44 @@ pub struct Springs {
     pub k: Vec<f64>,
     /// Dashpot (N s/m).
     pub c: Vec<f64>,
+    /// Width of ground the spring asks to stand on (m), centred under its body's initial x:
+    /// 0 stays on the fixed ground; > 0 stands on the wall segments under it once
+    /// [`DemWorld::stand_springs_on_walls`] is called (the coupling interface).
+    pub footprint: Vec<f64>,
+    /// Where each spring stands: empty for the fixed ground.
+    pub feet: Vec<Vec<Foot>>,
+    /// Force of each spring on its body in the last step (N, upward positive).
+    pub force: Vec<f64>,
+}
+
+/// A share of a spring's ground end on a wall segment.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Foot {
+    /// Wall segment.
+    pub wall: u32,
+    /// Position along the segment, 0 at its first end, 1 at its second.
+    pub s: f64,
+    /// Share of the spring (the feet of a spring sum to 1).
+    pub weight: f64,
+    /// Height of the point when the spring was stood on it (m).
+    pub y_ref: f64,
+}
+
+impl Foot {
+    /// The point on its wall now (m).
+    pub fn point(&self, walls: &Walls) -> [f64; 2] {
+        let e = &walls.ends[self.wall as usize];
+        let s = self.s;
+        [
+            (1.0 - s) * e[0][0] + s * e[1][0],
+            (1.0 - s) * e[0][1] + s * e[1][1],
+        ]
+    }
+    /// The point's vertical velocity now (m/s).
+    pub fn vy(&self, walls: &Walls) -> f64 {
+        let v = &walls.end_vel[self.wall as usize];
+        (1.0 - self.s) * v[0][1] + self.s * v[1][1]
+    }
 }
 
 impl Springs {
@@ -744,7 +785,94 @@ impl DemWorld {
         self.springs.y0.push(self.bodies.pos[i][1]);
         self.springs.k.push(k);
         self.springs.c.push(c);
+        self.springs.footprint.push(0.0);
+        self.springs.feet.push(Vec::new());
+        self.springs.force.push(0.0);
         Ok(n)
+    }
+
+    /// Asks spring `k` to stand on `width` m of the wall segments under its body once
+    /// [`DemWorld::stand_springs_on_walls`] is called (0: the fixed ground).
+    pub fn set_spring_footprint(&mut self, k: usize, width: f64) -> Result<(), DemError> {
+        non_negative(&format!("springs[{k}].footprint"), width)?;
+        let n = self.springs.len();
+        let f = self
+            .springs
+            .footprint
+            .get_mut(k)
+            .ok_or_else(|| DemError::Build(format!("springs[{k}]: there are {n} springs")))?;
+        *f = width;
+        Ok(())
+    }
+
+    /// Stands every spring with a footprint and no feet yet on the wall segments `walls`
+    /// (a polyline along x, as the coupling interface): the footprint [x - w/2, x + w/2]
+    /// under the body's present x is split over the segments it overlaps, each share its
+    /// overlap's length over w, at the overlap's middle. The ground end then moves with the
+    /// walls from their present position on. Springs whose footprint the segments do not
+    /// cover entirely give an error that names them.
+    pub fn stand_springs_on_walls(&mut self, walls: std::ops::Range<u32>) -> Result<(), DemError> {
+        for k in 0..self.springs.len() {
+            let w = self.springs.footprint[k];
+            if w <= 0.0 || !self.springs.feet[k].is_empty() {
+                continue;
+            }
+            let x = self.bodies.pos[self.springs.body[k] as usize][0];
+            let (lo, hi) = (x - 0.5 * w, x + 0.5 * w);
+            let mut feet = Vec::new();
+            let mut covered = 0.0;
+            for i in walls.clone() {
+                let e = self.walls.ends[i as usize];
+                let (xa, xb) = (e[0][0], e[1][0]);
+                if xa == xb {
+                    continue;
+                }
+                let (a, b) = (xa.min(xb).max(lo), xa.max(xb).min(hi));
+                if b <= a {
+                    continue;
+                }
+                let s = (0.5 * (a + b) - xa) / (xb - xa);
+                let y_ref = (1.0 - s) * e[0][1] + s * e[1][1];
+                feet.push(Foot {
+                    wall: i,
+                    s,
+                    weight: (b - a) / w,
+                    y_ref,
+                });
+                covered += b - a;
+            }
+            if (covered - w).abs() > 1e-9 * w.max(1.0) {
+                return Err(DemError::Build(format!(
+                    "springs[{k}].footprint: {w} m under x = {x:.3} m, but the walls it should \
+                     stand on cover {covered:.3} m of it (walls {}..{} span x = {:.3} to {:.3} m)",
+                    walls.start,
+                    walls.end,
+                    walls
+                        .clone()
+                        .map(|i| self.walls.ends[i as usize][0][0]
+                            .min(self.walls.ends[i as usize][1][0]))
+                        .fold(f64::INFINITY, f64::min),
+                    walls
+                        .clone()
+                        .map(|i| self.walls.ends[i as usize][0][0]
+                            .max(self.walls.ends[i as usize][1][0]))
+                        .fold(f64::NEG_INFINITY, f64::max),
+                )));
+            }
+            self.springs.feet[k] = feet;
+        }
+        Ok(())
+    }
+
+    /// Ground displacement and velocity under spring `k` (m, m/s): 0 on the fixed ground.
+    pub fn spring_ground(&self, k: usize) -> (f64, f64) {
+        let mut u = 0.0;
+        let mut v = 0.0;
+        for f in &self.springs.feet[k] {
+            u += f.weight * (f.point(&self.walls)[1] - f.y_ref);
+            v += f.weight * f.vy(&self.walls);
+        }
+        (u, v)
     }
 
     /// Adds a bonded cluster (a ballast stone): every disk is its own body, and every pair

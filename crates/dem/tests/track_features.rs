@@ -570,3 +570,100 @@ fn relevel_lets_a_hanging_sleeper_fall_and_fastens_it_anew() {
     ));
     assert!(e.contains("relevel"), "{e}");
 }
+
+/// Two interface-like walls under x = -1..0.1 and 0.1..1 (y = 0), and a lone disk at y = 1 on
+/// a spring of footprint 0.4 m (0.3 m of it on the first wall, 0.1 m on the second).
+fn disk_on_a_spring_over_walls(k: f64, c: f64) -> (DemWorld, f64) {
+    let (mut w, m) = lone_disk_on_spring(k, c);
+    for (a, b) in [(-1.0, 0.1), (0.1, 1.0)] {
+        w.add_wall(
+            [a, 0.0],
+            [b, 0.0],
+            1e8,
+            1e8,
+            0.7,
+            [0.05, 0.05],
+            dem::WallMotion::External,
+        )
+        .unwrap();
+    }
+    w.set_spring_footprint(0, 0.4).unwrap();
+    w.stand_springs_on_walls(0..2).unwrap();
+    (w, m)
+}
+
+/// A spring standing on walls: its feet share the footprint by overlap; when the walls sink
+/// by d the body's rest height sinks by d (y = y0 - m g / k - d), and the walls take the
+/// spring's force, m g in all, in the feet's shares.
+#[test]
+fn a_spring_standing_on_walls_follows_them_and_loads_them() {
+    let k = 1e6;
+    let m = lone_disk_on_spring(k, 0.0).1;
+    // critically damped, so that it comes to rest
+    let (mut w, _) = disk_on_a_spring_over_walls(k, 2.0 * (k * m).sqrt());
+    let feet = &w.springs.feet[0];
+    assert_eq!(feet.len(), 2);
+    assert!((feet[0].weight - 0.75).abs() < 1e-12 && (feet[1].weight - 0.25).abs() < 1e-12);
+    let d = 1e-3;
+    for i in 0..2 {
+        let e = w.walls.ends[i];
+        w.set_wall(
+            dem::WallId(i as u32),
+            [[e[0][0], -d], [e[1][0], -d]],
+            [[0.0; 2]; 2],
+        );
+    }
+    assert!((w.spring_ground(0).0 + d).abs() < 1e-15);
+    let p = dem::StepParams {
+        dt: 1e-5,
+        ..Default::default()
+    };
+    let mut pipe = DemPipeline::new();
+    // 1 s: 50 periods of the 1e6 N/m spring under a 3.3 kg disk, critically damped
+    for _ in 0..100_000 {
+        pipe.step(&p, &mut w).unwrap();
+    }
+    let y = w.bodies.pos[0][1];
+    let g = 9.81;
+    let expect = 1.0 - m * g / k - d;
+    assert!((y - expect).abs() < 1e-6 * (m * g / k), "{y} vs {expect}");
+    let f = w.springs.force[0];
+    assert!(
+        (f - m * g).abs() < 1e-6 * m * g,
+        "spring force {f} vs m g {}",
+        m * g
+    );
+    let fw = [w.walls.force[0][1], w.walls.force[1][1]];
+    assert!(
+        (fw[0] + 0.75 * f).abs() < 1e-9 * f && (fw[1] + 0.25 * f).abs() < 1e-9 * f,
+        "{fw:?}"
+    );
+}
+
+/// A footprint the walls do not cover is refused, and the error says what is missing.
+#[test]
+fn a_spring_footprint_off_the_walls_is_refused() {
+    let (mut w, _) = lone_disk_on_spring(1e6, 0.0);
+    w.add_wall(
+        [0.1, 0.0],
+        [1.0, 0.0],
+        1e8,
+        1e8,
+        0.7,
+        [0.05, 0.05],
+        dem::WallMotion::External,
+    )
+    .unwrap();
+    w.set_spring_footprint(0, 0.4).unwrap();
+    let e = w.stand_springs_on_walls(0..1).unwrap_err().to_string();
+    assert!(
+        e.contains("springs[0].footprint: 0.4 m under x = 0.000 m") && e.contains("cover 0.100 m"),
+        "{e}"
+    );
+    assert!(w.set_spring_footprint(0, -1.0).is_err());
+    assert!(w
+        .set_spring_footprint(3, 0.1)
+        .unwrap_err()
+        .to_string()
+        .contains("there are 1 springs"));
+}

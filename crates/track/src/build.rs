@@ -25,7 +25,7 @@
 
 use crate::loads::{moving_load, run_vtdm, with_stabilising_passes, LoadError, MovingLoad};
 use crate::meta::{SensorNames, SurfaceLine, Thickness, TrackMeta};
-use crate::scenario::{bad, Auto, ScenarioError, Support, TrackScenario};
+use crate::scenario::{bad, Auto, ScenarioError, Support, SupportBase, TrackScenario};
 use ballast::bed::{Bed, BodyKind, DemSpec};
 use std::path::{Path, PathBuf};
 use toml::{Table, Value};
@@ -519,6 +519,21 @@ pub fn geometry(sc: &TrackScenario, bed: &Bed) -> Result<Geometry, BuildError> {
     })
 }
 
+/// The x range of the coupling interface: the bed, or the whole subgrade surface when the
+/// springs beyond the bed stand on it.
+fn interface_x(sc: &TrackScenario, geo: &Geometry) -> [f64; 2] {
+    let r = &sc.track.rail;
+    if r.support == Support::Springs
+        && r.support_on == SupportBase::Subgrade
+        && !geo.supports.is_empty()
+    {
+        let h = 0.5 * sc.track.subgrade.width;
+        [-h, h]
+    } else {
+        geo.bed_x
+    }
+}
+
 /// The stone clumps and sleeper clumps, the rail and the load as DEM tables.
 #[allow(clippy::too_many_arguments)]
 fn dem_part(
@@ -700,6 +715,7 @@ fn dem_part(
         dem.insert("fasteners".into(), arr(list));
     }
     if caps.springs && t.rail.support == Support::Springs && !geo.supports.is_empty() {
+        let on_subgrade = t.rail.support_on == SupportBase::Subgrade;
         let k = match t.rail.support_k {
             Auto::Auto => load.support_k,
             Auto::Value(v) => v,
@@ -711,12 +727,26 @@ fn dem_part(
         let list = geo
             .supports
             .iter()
-            .map(|&d| tbl(vec![("rail_disk", i(d as u64)), ("k", f(k)), ("c", f(c))]))
+            .map(|&d| {
+                let mut sp = vec![("rail_disk", i(d as u64)), ("k", f(k)), ("c", f(c))];
+                if on_subgrade {
+                    sp.push(("footprint", f(t.sleepers.spacing)));
+                }
+                tbl(sp)
+            })
             .collect();
         dem.insert("springs".into(), arr(list));
         notes.push(format!(
-            "rail beyond the bed: {} spring-dashpots k = {k:.4e} N/m, c = {c:.4e} N s/m",
-            geo.supports.len()
+            "rail beyond the bed: {} spring-dashpots k = {k:.4e} N/m, c = {c:.4e} N s/m, on {}",
+            geo.supports.len(),
+            if on_subgrade {
+                format!(
+                    "the subgrade surface ({} m footprint each; the interface spans the whole surface)",
+                    t.sleepers.spacing
+                )
+            } else {
+                "the fixed ground".into()
+            }
         ));
     }
     dem.insert(
@@ -1110,7 +1140,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             ("duration", f(duration)),
             ("slice_thickness", f(thickness.coupling)),
             ("interface_group", s("top")),
-            ("x_range", p2(geo.bed_x)),
+            ("x_range", p2(interface_x(sc, &geo))),
             ("kn", f(t.interface.kn)),
             ("ks", f(t.interface.ks)),
             ("friction", f(t.interface.friction)),

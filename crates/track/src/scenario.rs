@@ -157,6 +157,22 @@ pub struct RailSection {
     /// Support dashpot (N s/m); "auto": the same chain's equivalent dashpot.
     #[serde(default = "d_auto")]
     pub support_c: Auto,
+    /// What the springs beyond the bed stand on: "ground" (default, fixed) or "subgrade" (the
+    /// FDM surface, over a footprint of one sleeper spacing each: the subgrade carries the
+    /// rail's load beyond the bed too, and sinks under it as under the bed).
+    #[serde(default)]
+    pub support_on: SupportBase,
+}
+
+/// What the springs beyond the bed stand on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SupportBase {
+    /// The fixed ground.
+    #[default]
+    Ground,
+    /// The subgrade surface (the coupling interface is widened to the whole FDM surface).
+    Subgrade,
 }
 
 /// `[track.fasteners]` (paper 2.1.2, Table 3).
@@ -517,6 +533,24 @@ impl TrackScenario {
                 g.zone_x,
                 "the bed's end walls must fall on grid points: half the bed length must be a whole number of zones",
             ));
+        }
+        if r.support == Support::Springs && r.support_on == SupportBase::Subgrade {
+            // the outermost spring's footprint (half a sleeper spacing beyond its rail disk)
+            // must lie on the subgrade surface
+            let reach = 0.5 * rail_len + 0.5 * t.sleepers.spacing;
+            if reach > 0.5 * g.width + 1e-9 {
+                return Err(bad(
+                    "track.rail.support_on",
+                    "\"subgrade\"",
+                    &format!(
+                        "the springs beyond the bed stand on half a sleeper spacing either side: \
+                         they reach x = +-{reach:.2} m, beyond the subgrade surface's +-{:.2} m \
+                         (widen track.subgrade.width to {:.2} m or shorten the rail)",
+                        0.5 * g.width,
+                        2.0 * reach
+                    ),
+                ));
+            }
         }
         if g.layers.is_empty() {
             return Err(bad(

@@ -383,3 +383,51 @@ fn relevel_windows_lie_before_every_train() {
     // the first window comes after the bed's settling
     assert!(r.windows[0][0] >= sc.track.time.settle - 1e-12);
 }
+
+/// `track.rail.support_on = "subgrade"`: every spring beyond the bed gets a footprint of one
+/// sleeper spacing, the coupling interface spans the whole subgrade surface (so that the
+/// springs have something to stand on), and a rail whose outer springs would stand off the
+/// block is refused naming the key.
+#[test]
+fn springs_on_the_subgrade_widen_the_interface() {
+    let on = |q: String| {
+        q.replacen(
+            "support_c = \"auto\"",
+            "support_c = \"auto\"\nsupport_on = \"subgrade\"",
+            1,
+        )
+    };
+    let q = on(quick_text());
+    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
+    let dir = std::env::temp_dir().join(format!("track-build-on-{}", std::process::id()));
+    let b = build(&sc, &dir, false).unwrap();
+    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(cs.coupling.x_range, [-4.0, 4.0]);
+    assert!(!cs.dem.springs.is_empty());
+    assert!(cs.dem.springs.iter().all(|s| s.footprint == 0.6));
+    // the shipped quick track stays on the fixed ground, its interface the bed
+    let sc = TrackScenario::from_toml(&quick_text(), "t.toml", &scen("")).unwrap();
+    let dir = std::env::temp_dir().join(format!("track-build-off-{}", std::process::id()));
+    let b = build(&sc, &dir, false).unwrap();
+    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let [a, b] = cs.coupling.x_range;
+    assert!(
+        (a + 1.8).abs() < 1e-12 && (b - 1.8).abs() < 1e-12,
+        "{a} {b}"
+    );
+    assert!(cs.dem.springs.iter().all(|s| s.footprint == 0.0));
+    // a block narrower than the rail plus half a spacing
+    let e = err_of(&on(quick_text()).replacen("width = 8.0", "width = 7.4", 1));
+    assert!(
+        e.contains("track.rail.support_on") && e.contains("+-3.90 m"),
+        "{e}"
+    );
+    let e = err_of(&quick_text().replacen(
+        "support_c = \"auto\"",
+        "support_c = \"auto\"\nsupport_on = \"rock\"",
+        1,
+    ));
+    assert!(e.contains("support_on"), "{e}");
+}
