@@ -7,6 +7,7 @@
 pub mod autodt;
 pub mod build;
 pub mod check;
+pub mod ensemble;
 pub mod figures;
 pub mod loads;
 pub mod meta;

@@ -117,10 +117,11 @@ fn quick_track_compiles_with_the_stated_geometry_and_loads() {
     let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
-    // the same dt on both sides, within the stable step, and the coupling over the bed
+    // the same dt on both sides, within the stable step, and the coupling over the whole
+    // subgrade surface (the springs beyond the bed stand on it)
     assert_eq!(cs.fdm.solver.dt, Some(cs.dem.run.dt));
     assert!((1e-7..1e-5).contains(&meta.dt), "{}", meta.dt);
-    assert_eq!(cs.coupling.x_range, meta.bed_x);
+    assert_eq!(cs.coupling.x_range, [-4.0, 4.0]);
     assert!((meta.bed_x[1] - 1.8).abs() < 1e-9);
     // sleepers at the stated x (set there, moved by the stabilisation within 3 cm), the rail
     // disk and the fastener over each exactly there
@@ -384,34 +385,29 @@ fn relevel_windows_lie_before_every_train() {
     assert!(r.windows[0][0] >= sc.track.time.settle - 1e-12);
 }
 
-/// `track.rail.support_on = "subgrade"`: every spring beyond the bed gets a footprint of one
-/// sleeper spacing, the coupling interface spans the whole subgrade surface (so that the
-/// springs have something to stand on), and a rail whose outer springs would stand off the
-/// block is refused naming the key.
+/// `track.rail.support_on = "subgrade"` (the shipped quick track): every spring beyond the bed
+/// gets a footprint of one sleeper spacing, the coupling interface spans the whole subgrade
+/// surface (so that the springs have something to stand on), and a rail whose outer springs
+/// would stand off the block is refused naming the key. On the fixed ground the interface is
+/// the bed.
 #[test]
 fn springs_on_the_subgrade_widen_the_interface() {
-    let on = |q: String| {
-        q.replacen(
-            "support_c = \"auto\"",
-            "support_c = \"auto\"\nsupport_on = \"subgrade\"",
-            1,
-        )
+    let q = quick_text();
+    assert!(q.contains("support_on = \"subgrade\""));
+    let compiled = |q: &str, tag: &str| {
+        let sc = TrackScenario::from_toml(q, "t.toml", &scen("")).unwrap();
+        let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
+        let b = build(&sc, &dir, false).unwrap();
+        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        cs
     };
-    let q = on(quick_text());
-    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-on-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
+    let cs = compiled(&q, "on");
     assert_eq!(cs.coupling.x_range, [-4.0, 4.0]);
     assert!(!cs.dem.springs.is_empty());
     assert!(cs.dem.springs.iter().all(|s| s.footprint == 0.6));
-    // the shipped quick track stays on the fixed ground, its interface the bed
-    let sc = TrackScenario::from_toml(&quick_text(), "t.toml", &scen("")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-off-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
+    let ground = q.replacen("support_on = \"subgrade\"", "support_on = \"ground\"", 1);
+    let cs = compiled(&ground, "off");
     let [a, b] = cs.coupling.x_range;
     assert!(
         (a + 1.8).abs() < 1e-12 && (b - 1.8).abs() < 1e-12,
@@ -419,15 +415,18 @@ fn springs_on_the_subgrade_widen_the_interface() {
     );
     assert!(cs.dem.springs.iter().all(|s| s.footprint == 0.0));
     // a block narrower than the rail plus half a spacing
-    let e = err_of(&on(quick_text()).replacen("width = 8.0", "width = 7.4", 1));
+    let e = err_of(&q.replacen("width = 8.0", "width = 7.4", 1));
     assert!(
         e.contains("track.rail.support_on") && e.contains("+-3.90 m"),
         "{e}"
     );
-    let e = err_of(&quick_text().replacen(
-        "support_c = \"auto\"",
-        "support_c = \"auto\"\nsupport_on = \"rock\"",
-        1,
-    ));
+    // ... is fine on the fixed ground
+    TrackScenario::from_toml(
+        &ground.replacen("width = 8.0", "width = 7.4", 1),
+        "t.toml",
+        &scen(""),
+    )
+    .unwrap();
+    let e = err_of(&q.replacen("support_on = \"subgrade\"", "support_on = \"rock\"", 1));
     assert!(e.contains("support_on"), "{e}");
 }

@@ -62,6 +62,16 @@ enum Cmd {
     /// stabilising passes, under each earlier train (columns pass1, pass2, ...); writes
     /// OUT/supports.csv.
     Supports { out: PathBuf },
+    /// The cases over several runs of one track (realisations: other bed seeds, entry ramps
+    /// a millimetre apart): each case's mean judged against the reference, with the runs'
+    /// spread and how many pass on their own. Reads RUN/track.json of every run.
+    Ensemble {
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Also write the report (suite "track-ensemble", value = the mean) here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Run the quick track (or with --full the paper's) end to end and write the report.
     Verify {
         #[arg(long, default_value = "target/verify/track.json")]
@@ -94,6 +104,7 @@ fn main() {
             }
         }),
         Cmd::Supports { out } => cmd_supports(&out),
+        Cmd::Ensemble { runs, json } => cmd_ensemble(&runs, json.as_deref()),
         Cmd::Verify { out, full, resume } => cmd_verify(&out, full, resume),
     };
     if let Err(e) = r {
@@ -280,6 +291,19 @@ fn cmd_verify(json: &Path, full: bool, resume: bool) -> Result<()> {
             "some cases are outside their tolerance (see {})",
             json.display()
         );
+    }
+    Ok(())
+}
+
+fn cmd_ensemble(runs: &[PathBuf], json: Option<&Path>) -> Result<()> {
+    let (report, cases) = track::ensemble::ensemble(runs)?;
+    print!("{}", track::ensemble::table(&cases));
+    if let Some(p) = json {
+        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d)?;
+        }
+        report.write_json(p)?;
+        eprintln!("track ensemble: wrote {}", p.display());
     }
     Ok(())
 }
