@@ -1225,10 +1225,9 @@ impl DemCoupled {
         Ok(())
     }
 
-    /// The contacts with interface segments of the last DEM step (force on the walls, N).
-    /// The interface forces of the last DEM step: the disks' contacts with the interface
-    /// walls, then the springs that stand on them (each foot at its point, -F_y times its
-    /// share: the spring pushes the surface down as it holds the rail up).
+    /// The interface forces of the last DEM step (on the walls, N): the disks' contacts with
+    /// the interface walls, then the springs that stand on them (each foot at its point, -F_y
+    /// times its share: the spring pushes the surface down as it holds the rail up).
     pub fn step_contacts(&self) -> impl Iterator<Item = SegmentContact> + '_ {
         let (lo, hi) = (self.first_wall, self.first_wall + self.n_walls);
         let w = &self.world;

@@ -266,6 +266,91 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
     Ok(out)
 }
 
+/// The rail-seat stiffness above the middle sleeper, as the springs beyond the bed need it
+/// (`track.rail.support_k`): from the load start to the largest rail-seat load of the
+/// recorded train, the load's change over the rail's deflection (`ground`, for springs on the
+/// fixed ground) and over the rail's deflection less the subgrade surface's (`surface`, for
+/// springs that stand on the subgrade).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeatStiffness {
+    /// The sleeper it was measured over.
+    pub sleeper: usize,
+    /// Rail-seat load change (N).
+    pub load: f64,
+    /// Time of the largest load (s).
+    pub t: f64,
+    /// Rail and subgrade-surface deflections (m, downward positive).
+    pub rail: f64,
+    pub surface: f64,
+    /// Stiffness over the fixed ground and over the subgrade surface (N/m).
+    pub ground: f64,
+    pub over_surface: f64,
+}
+
+/// [`SeatStiffness`] from the series: rail-seat load `force`, rail and surface heights
+/// `rail_uy`, `surface_uy` (m, up positive), from row `i0` on. None when the load does not
+/// grow or the rail does not move down relative to the surface.
+pub fn seat_stiffness_of(
+    force: &[f64],
+    rail_uy: &[f64],
+    surface_uy: &[f64],
+    i0: usize,
+) -> Option<(f64, usize, f64, f64)> {
+    let n = force.len().min(rail_uy.len()).min(surface_uy.len());
+    if i0 >= n {
+        return None;
+    }
+    let i = (i0..n).max_by(|&a, &b| force[a].total_cmp(&force[b]))?;
+    let load = force[i] - force[i0];
+    let rail = -(rail_uy[i] - rail_uy[i0]);
+    let surface = -(surface_uy[i] - surface_uy[i0]);
+    (load > 0.0 && rail - surface > 0.0).then_some((load, i, rail, surface))
+}
+
+/// [`SeatStiffness`] of a finished run; None for runs without rail-seat loads (before
+/// 15 December afternoon) or without a load on the middle sleeper.
+pub fn seat_stiffness(run: &Run) -> Result<Option<SeatStiffness>, PostError> {
+    let m = &run.meta;
+    let k = m.middle_sleeper;
+    let Ok(force) = run.dem_channel(&format!("fastener.{k}.force"), "rail-seat stiffness") else {
+        return Ok(None);
+    };
+    let rail = run.dem_channel(&format!("{}.uy", m.sensors.rail), "rail-seat stiffness")?;
+    let surf = run.fdm_channel(
+        &format!("{}.uy", m.sensors.subgrade_probe),
+        "rail-seat stiffness",
+    )?;
+    let i0 = run.load_start_row();
+    Ok(
+        seat_stiffness_of(force, rail, surf, i0).map(|(load, i, r, s)| SeatStiffness {
+            sleeper: k,
+            load,
+            t: run.time()[i],
+            rail: r,
+            surface: s,
+            ground: load / r,
+            over_surface: load / (r - s),
+        }),
+    )
+}
+
+/// The line `track supports` prints for it.
+pub fn seat_stiffness_line(s: &SeatStiffness) -> String {
+    format!(
+        "rail-seat stiffness above the middle sleeper {} (load start to its largest rail-seat \
+         load, +{:.1} kN at t = {:.4} s; rail {:.3} mm, subgrade surface {:.3} mm down): \
+         {:.3e} N/m over the fixed ground, {:.3e} N/m over the subgrade surface \
+         (track.rail.support_k for support_on = \"ground\" and \"subgrade\")\n",
+        s.sleeper,
+        s.load / 1e3,
+        s.t,
+        s.rail * 1e3,
+        s.surface * 1e3,
+        s.ground,
+        s.over_surface
+    )
+}
+
 /// Writes `out/supports.csv` (paper x, what, share, blocks, largest reaction) and returns its
 /// path and a table for the terminal.
 pub fn write(out: &Path, run: &Run, s: &[SupportShare]) -> Result<(PathBuf, String), PostError> {
@@ -485,6 +570,24 @@ mod tests {
         assert!((sl1.share.unwrap() - 0.23).abs() < 1e-9, "{sl1:?}");
         let sl0 = s.iter().find(|r| r.what == "sleeper 0").unwrap();
         assert_eq!(sl0.per_wheel, vec![None, None]);
+    }
+
+    /// Q9's numbers (docs/physics.md): +54.8 kN while the rail goes 2.52 mm and the surface
+    /// 1.35 mm down: 2.17e7 N/m over the ground, 4.68e7 N/m over the surface; the largest
+    /// load is found after the start only.
+    #[test]
+    fn the_seat_stiffness_is_the_load_over_the_deflections() {
+        let force = [9e4, 400.0, 30_000.0, 55_200.0, 20_000.0];
+        let rail = [0.0, -1e-4, -1.5e-3, -2.62e-3, -1e-3];
+        let surf = [0.0, -5e-5, -8e-4, -1.4e-3, -5e-4];
+        let (load, i, r, s) = seat_stiffness_of(&force, &rail, &surf, 1).unwrap();
+        assert_eq!(i, 3);
+        assert!((load - 54_800.0).abs() < 1e-9);
+        assert!((r - 2.52e-3).abs() < 1e-15 && (s - 1.35e-3).abs() < 1e-15);
+        assert!((load / (r - s) - 4.6838e7).abs() < 1e4);
+        // no growth from the start: none
+        assert!(seat_stiffness_of(&force, &rail, &surf, 3).is_none());
+        assert!(seat_stiffness_of(&force, &rail, &surf, 9).is_none());
     }
 
     #[test]

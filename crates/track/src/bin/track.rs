@@ -161,6 +161,9 @@ fn cmd_supports(out: &Path) -> Result<()> {
     let s = track::supports::support_shares(&run)?;
     let (p, table) = track::supports::write(out, &run, &s)?;
     print!("{table}");
+    if let Some(k) = track::supports::seat_stiffness(&run)? {
+        print!("{}", track::supports::seat_stiffness_line(&k));
+    }
     eprintln!("track supports: wrote {}", p.display());
     Ok(())
 }
