@@ -571,21 +571,26 @@ fn relevel_lets_a_hanging_sleeper_fall_and_fastens_it_anew() {
     assert!(e.contains("relevel"), "{e}");
 }
 
+/// An externally moved wall along y = 0 from x = a to b, like a coupling interface segment.
+fn floor_wall(w: &mut DemWorld, a: f64, b: f64) {
+    w.add_wall(
+        [a, 0.0],
+        [b, 0.0],
+        1e8,
+        1e8,
+        0.7,
+        [0.05, 0.05],
+        dem::WallMotion::External,
+    )
+    .unwrap();
+}
+
 /// Two interface-like walls under x = -1..0.1 and 0.1..1 (y = 0), and a lone disk at y = 1 on
 /// a spring of footprint 0.4 m (0.3 m of it on the first wall, 0.1 m on the second).
 fn disk_on_a_spring_over_walls(k: f64, c: f64) -> (DemWorld, f64) {
     let (mut w, m) = lone_disk_on_spring(k, c);
     for (a, b) in [(-1.0, 0.1), (0.1, 1.0)] {
-        w.add_wall(
-            [a, 0.0],
-            [b, 0.0],
-            1e8,
-            1e8,
-            0.7,
-            [0.05, 0.05],
-            dem::WallMotion::External,
-        )
-        .unwrap();
+        floor_wall(&mut w, a, b);
     }
     w.set_spring_footprint(0, 0.4).unwrap();
     w.stand_springs_on_walls(0..2).unwrap();
@@ -644,16 +649,7 @@ fn a_spring_standing_on_walls_follows_them_and_loads_them() {
 #[test]
 fn a_spring_footprint_off_the_walls_is_refused() {
     let (mut w, _) = lone_disk_on_spring(1e6, 0.0);
-    w.add_wall(
-        [0.1, 0.0],
-        [1.0, 0.0],
-        1e8,
-        1e8,
-        0.7,
-        [0.05, 0.05],
-        dem::WallMotion::External,
-    )
-    .unwrap();
+    floor_wall(&mut w, 0.1, 1.0);
     w.set_spring_footprint(0, 0.4).unwrap();
     let e = w.stand_springs_on_walls(0..1).unwrap_err().to_string();
     assert!(

@@ -119,25 +119,19 @@ pub fn combine(
                 .collect::<Vec<_>>()
                 .join(", ")
         );
-        let case = if is_relative(c0) {
-            Case::relative(
-                &c0.name,
-                mean,
-                c0.reference,
-                c0.tolerance,
-                &c0.unit,
-                &source,
-            )
+        let judge = if is_relative(c0) {
+            Case::relative
         } else {
-            Case::absolute(
-                &c0.name,
-                mean,
-                c0.reference,
-                c0.tolerance,
-                &c0.unit,
-                &source,
-            )
+            Case::absolute
         };
+        let case = judge(
+            &c0.name,
+            mean,
+            c0.reference,
+            c0.tolerance,
+            &c0.unit,
+            &source,
+        );
         out.push(case.clone());
         cases.push(EnsembleCase {
             case,
