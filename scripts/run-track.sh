@@ -6,20 +6,26 @@
 #   4. `track figures OUT` (PNG figures 17-27), `track check OUT` (OUT/track.json) and
 #      `track supports OUT` (OUT/supports.csv: each support's share of the wheel load).
 # OUT defaults to out/<scenario name>. --resume continues the coupled run from the newest
-# checkpoint in OUT/checkpoints (the build is kept).
+# checkpoint in OUT/checkpoints (the build is kept). --set KEY=VALUE overrides a key of the
+# scenario for this run (`track build --set`, e.g. --set track.load.ramp=0.601).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ -f scripts/deps.sh ] && source scripts/deps.sh
-scenario=""; out=""; resume=()
-for a in "$@"; do
+usage="usage: scripts/run-track.sh SCENARIO [OUT] [--resume] [--set KEY=VALUE ...]"
+scenario=""; out=""; resume=(); sets=()
+while [ $# -gt 0 ]; do
+  a=$1; shift
   case "$a" in
     --resume) resume=(--resume) ;;
-    -*) echo "run-track: unknown option $a (usage: scripts/run-track.sh SCENARIO [OUT] [--resume])" >&2; exit 2 ;;
+    --set) [ $# -gt 0 ] || { echo "run-track: --set needs KEY=VALUE ($usage)" >&2; exit 2; }
+           sets+=(--set "$1"); shift ;;
+    --set=*) sets+=(--set "${a#--set=}") ;;
+    -*) echo "run-track: unknown option $a ($usage)" >&2; exit 2 ;;
     *) if [ -z "$scenario" ]; then scenario=$a; elif [ -z "$out" ]; then out=$a; else
-         echo "run-track: too many arguments (usage: scripts/run-track.sh SCENARIO [OUT] [--resume])" >&2; exit 2; fi ;;
+         echo "run-track: too many arguments ($usage)" >&2; exit 2; fi ;;
   esac
 done
-[ -n "$scenario" ] || { echo "usage: scripts/run-track.sh SCENARIO [OUT] [--resume]" >&2; exit 2; }
+[ -n "$scenario" ] || { echo "$usage" >&2; exit 2; }
 [ -f "$scenario" ] || { echo "run-track: no scenario file $scenario" >&2; exit 2; }
 if [ -z "$out" ]; then
   name=$(sed -n 's/^name *= *"\(.*\)".*/\1/p' "$scenario" | head -n1)
@@ -32,7 +38,7 @@ fi
 export BIN=$bin
 start=$(date +%s)
 if [ ${#resume[@]} -eq 0 ] || [ ! -f "$out/coupled.toml" ]; then
-  "$bin/track" build "$scenario" --out "$out" || exit $?
+  "$bin/track" build "$scenario" --out "$out" "${sets[@]}" || exit $?
 fi
 rm -f "$out/fdm_history.csv" "$out/dem_history.csv"
 scripts/run-coupled.sh "$out/coupled.toml" "$out" "${resume[@]}"

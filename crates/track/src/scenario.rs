@@ -31,6 +31,44 @@ pub enum ScenarioError {
     },
 }
 
+/// Sets `KEY=VALUE` (see [`TrackScenario::read_with`]) in `table`, making the tables on the
+/// way when they are missing.
+pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
+    let wrong = |why: &str| ScenarioError::Value {
+        key: "--set".into(),
+        value: set.into(),
+        allowed: why.into(),
+    };
+    let (key, value) = set
+        .split_once('=')
+        .ok_or_else(|| wrong("must be KEY=VALUE, e.g. track.load.ramp=0.601"))?;
+    let key = key.trim();
+    let parts: Vec<&str> = key.split('.').collect();
+    if key.is_empty() || parts.iter().any(|p| p.is_empty()) {
+        return Err(wrong("the key must be dotted names, e.g. track.load.ramp"));
+    }
+    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {}", value.trim()))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .ok_or_else(|| {
+            wrong("the value must be TOML: a number, \"a string\" in quotes, true, false, [an, array]")
+        })?;
+    let mut t = table;
+    for (i, p) in parts[..parts.len() - 1].iter().enumerate() {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry.as_table_mut().ok_or_else(|| {
+            wrong(&format!(
+                "{} is a value, not a table",
+                parts[..=i].join(".")
+            ))
+        })?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
 pub(crate) fn bad(key: &str, value: impl std::fmt::Display, allowed: &str) -> ScenarioError {
     ScenarioError::Value {
         key: key.into(),
@@ -436,6 +474,32 @@ impl TrackScenario {
         })?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         Self::from_toml(&text, &path.display().to_string(), &dir)
+    }
+
+    /// Reads a track scenario file with `sets` overriding its keys: each `KEY=VALUE`, KEY
+    /// dotted from the top (`track.load.ramp=0.601`), VALUE a TOML value (a number, a string in
+    /// quotes, true or false, an array). A study of one parameter, or realisations of one
+    /// track, need no copies of the file (whose relative paths would then break). The result
+    /// is validated like the file itself; a key the scenario does not know is refused.
+    pub fn read_with(path: &Path, sets: &[String]) -> Result<TrackScenario, ScenarioError> {
+        if sets.is_empty() {
+            return Self::read(path);
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let name = path.display().to_string();
+        let mut table: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+            path: name.clone(),
+            msg: e.to_string(),
+        })?;
+        for set in sets {
+            apply_set(&mut table, set)?;
+        }
+        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let label = format!("{name} with --set {}", sets.join(" --set "));
+        Self::from_toml(&table.to_string(), &label, &dir)
     }
 
     /// A path of the scenario, relative to its folder.

@@ -430,3 +430,47 @@ fn springs_on_the_subgrade_widen_the_interface() {
     let e = err_of(&q.replacen("support_on = \"subgrade\"", "support_on = \"rock\"", 1));
     assert!(e.contains("support_on"), "{e}");
 }
+
+/// `track build --set KEY=VALUE`: the override reaches the scenario, the file's relative paths
+/// still resolve from its folder, and a malformed or unknown override is refused naming it.
+#[test]
+fn overrides_set_keys_and_bad_ones_are_refused() {
+    let path = scen("quick-track.toml");
+    let sets = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let sc = TrackScenario::read_with(
+        &path,
+        &sets(&[
+            "track.load.ramp=0.601",
+            "name=\"q-ramp\"",
+            "track.rail.support_on=\"ground\"",
+        ]),
+    )
+    .unwrap();
+    assert_eq!(sc.track.load.ramp, 0.601);
+    assert_eq!(sc.name, "q-ramp");
+    assert_eq!(
+        sc.track.rail.support_on,
+        track::scenario::SupportBase::Ground
+    );
+    assert!(sc.resolve(Path::new("track/quick-bed.json")).exists());
+    let plain = TrackScenario::read_with(&path, &[]).unwrap();
+    assert_eq!(plain.track.load.ramp, 0.6);
+    // the file through the TOML table and back is the file: every key survives
+    let same = TrackScenario::read_with(&path, &sets(&["name=\"quick-track\""])).unwrap();
+    assert_eq!(format!("{same:?}"), format!("{plain:?}"));
+    let err = |v: &[&str]| {
+        TrackScenario::read_with(&path, &sets(v))
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(err(&["track.load.ramp"]).contains("must be KEY=VALUE"));
+    assert!(err(&["track..ramp=1"]).contains("dotted names"));
+    assert!(err(&["track.load.ramp=fast"]).contains("the value must be TOML"));
+    assert!(err(&["name.x=1"]).contains("name is a value, not a table"));
+    let e = err(&["track.load.rampp=1.0"]);
+    assert!(
+        e.contains("rampp") && e.contains("with --set track.load.rampp=1.0"),
+        "{e}"
+    );
+    assert!(err(&["track.load.ramp=-1.0"]).contains("track.load.ramp"));
+}

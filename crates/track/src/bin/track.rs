@@ -33,6 +33,10 @@ enum Cmd {
         scenario: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Override a key of the scenario: KEY=VALUE, KEY dotted, VALUE a TOML value
+        /// (`--set track.load.ramp=0.601`); may be repeated.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
     },
     /// Build, run both servers over TCP, then figures and check.
     Run {
@@ -89,7 +93,11 @@ enum Cmd {
 fn main() {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Build { scenario, out } => cmd_build(&scenario, &out).map(|_| ()),
+        Cmd::Build {
+            scenario,
+            out,
+            sets,
+        } => cmd_build(&scenario, &out, &sets).map(|_| ()),
         Cmd::Run {
             scenario,
             out,
@@ -131,8 +139,8 @@ fn exit_code(e: &anyhow::Error) -> i32 {
     1
 }
 
-fn cmd_build(scenario: &Path, out: &Path) -> Result<track::build::Built> {
-    let sc = TrackScenario::read(scenario)?;
+fn cmd_build(scenario: &Path, out: &Path, sets: &[String]) -> Result<track::build::Built> {
+    let sc = TrackScenario::read_with(scenario, sets)?;
     let t0 = std::time::Instant::now();
     let b = build(
         &sc,
@@ -224,7 +232,7 @@ fn cmd_run(scenario: &Path, out: Option<PathBuf>, resume: bool) -> Result<bool> 
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
     let t0 = std::time::Instant::now();
     if !(resume && out.join("coupled.toml").exists()) {
-        cmd_build(scenario, &out)?;
+        cmd_build(scenario, &out, &[])?;
     }
     run_coupled(&out, resume)?;
     let wall = t0.elapsed().as_secs_f64();
@@ -275,7 +283,7 @@ fn cmd_verify(json: &Path, full: bool, resume: bool) -> Result<()> {
     let t0 = std::time::Instant::now();
     let resume = resume && out.join("coupled.toml").exists();
     if !resume {
-        cmd_build(&scen, &out)?;
+        cmd_build(&scen, &out, &[])?;
     }
     run_coupled(&out, resume)?;
     let figs = cmd_figures(&out);
