@@ -24,15 +24,10 @@ fi
 # the ramp of [track.load]: the first `ramp = ` after the [track.load] header
 ramp=$(awk '/^\[/{inload=($0 ~ /^\[track\.load\]/)} inload && /^ramp *=/{sub(/^ramp *= */,""); sub(/[ #].*/,""); print; exit}' "$scenario")
 [ -n "$ramp" ] || { echo "run-ensemble: $scenario has no track.load.ramp to vary" >&2; exit 2; }
-if [ -z "$out" ]; then
-  name=$(sed -n 's/^name *= *"\(.*\)".*/\1/p' "$scenario" | head -n1)
-  out=out/${name:-track}
-fi
-bin=${BIN:-${CARGO_TARGET_DIR:-target}/release}
-if [ -z "${BIN:-}" ]; then
-  cargo build --release -q -p track -p fdm-server -p dem-server || exit 3
-fi
-export BIN=$bin
+source scripts/track-common.sh
+[ -n "$out" ] || out=$(track_default_out "$scenario")
+track_binaries || exit 3
+bin=$BIN
 runs=()
 for k in $(seq 0 $((n - 1))); do
   r=$(awk -v a="$ramp" -v k="$k" 'BEGIN { printf "%.6g", a + 0.001 * k }')

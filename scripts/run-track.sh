@@ -27,15 +27,10 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$scenario" ] || { echo "$usage" >&2; exit 2; }
 [ -f "$scenario" ] || { echo "run-track: no scenario file $scenario" >&2; exit 2; }
-if [ -z "$out" ]; then
-  name=$(sed -n 's/^name *= *"\(.*\)".*/\1/p' "$scenario" | head -n1)
-  out=out/${name:-track}
-fi
-bin=${BIN:-${CARGO_TARGET_DIR:-target}/release}
-if [ -z "${BIN:-}" ]; then
-  cargo build --release -q -p track -p fdm-server -p dem-server || exit 3
-fi
-export BIN=$bin
+source scripts/track-common.sh
+[ -n "$out" ] || out=$(track_default_out "$scenario")
+track_binaries || exit 3
+bin=$BIN
 start=$(date +%s)
 if [ ${#resume[@]} -eq 0 ] || [ ! -f "$out/coupled.toml" ]; then
   "$bin/track" build "$scenario" --out "$out" "${sets[@]}" || exit $?

@@ -1,0 +1,19 @@
+# Sourced by scripts/run-track.sh and scripts/run-ensemble.sh (not run by itself): the
+# default output folder of a track scenario, and the binaries.
+#   track_default_out SCENARIO   prints out/<the scenario's name>
+#   track_binaries               sets and exports BIN: $BIN if set, else builds track,
+#                                fdm-server and dem-server into the cargo target folder
+
+track_default_out() {
+  local name
+  name=$(sed -n 's/^name *= *"\(.*\)".*/\1/p' "$1" | head -n1)
+  echo "out/${name:-track}"
+}
+
+track_binaries() {
+  if [ -z "${BIN:-}" ]; then
+    cargo build --release -q -p track -p fdm-server -p dem-server || return 3
+    BIN=${CARGO_TARGET_DIR:-target}/release
+  fi
+  export BIN
+}
