@@ -842,21 +842,17 @@ impl DemWorld {
                 covered += b - a;
             }
             if (covered - w).abs() > 1e-9 * w.max(1.0) {
+                let (x0, x1) = walls
+                    .clone()
+                    .flat_map(|i| self.walls.ends[i as usize].map(|e| e[0]))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                        (a.min(x), b.max(x))
+                    });
                 return Err(DemError::Build(format!(
                     "springs[{k}].footprint: {w} m under x = {x:.3} m, but the walls it should \
-                     stand on cover {covered:.3} m of it (walls {}..{} span x = {:.3} to {:.3} m)",
-                    walls.start,
-                    walls.end,
-                    walls
-                        .clone()
-                        .map(|i| self.walls.ends[i as usize][0][0]
-                            .min(self.walls.ends[i as usize][1][0]))
-                        .fold(f64::INFINITY, f64::min),
-                    walls
-                        .clone()
-                        .map(|i| self.walls.ends[i as usize][0][0]
-                            .max(self.walls.ends[i as usize][1][0]))
-                        .fold(f64::NEG_INFINITY, f64::max),
+                     stand on cover {covered:.3} m of it (walls {}..{} span x = {x0:.3} to \
+                     {x1:.3} m)",
+                    walls.start, walls.end,
                 )));
             }
             self.springs.feet[k] = feet;

@@ -22,6 +22,9 @@ pub struct EnsembleCase {
     pub values: Vec<f64>,
     /// Sample standard deviation (0 for one run).
     pub sd: f64,
+    /// Smallest and largest value.
+    pub min: f64,
+    pub max: f64,
     /// How many runs pass the case on their own.
     pub passed: usize,
 }
@@ -137,6 +140,8 @@ pub fn combine(
             case,
             values,
             sd,
+            min: lo,
+            max: hi,
             passed,
         });
     }
@@ -184,19 +189,13 @@ pub fn table(cases: &[EnsembleCase]) -> String {
         "case", "mean", "sd", "min", "max", "reference", "tol", "mean"
     );
     for c in cases {
-        let (lo, hi) = c
-            .values
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                (a.min(v), b.max(v))
-            });
         s += &format!(
             "{:w$}  {:>11} {:>10} {:>11} {:>11} {:>10} {:>6}  {:4}  {} of {}\n",
             c.case.name,
             g(c.case.value),
             g(c.sd),
-            g(lo),
-            g(hi),
+            g(c.min),
+            g(c.max),
             g(c.case.reference),
             g(c.case.tolerance),
             if c.case.pass { "pass" } else { "FAIL" },

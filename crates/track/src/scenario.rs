@@ -468,12 +468,7 @@ impl TrackScenario {
 
     /// Reads and validates a track scenario file.
     pub fn read(path: &Path) -> Result<TrackScenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
-        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        Self::from_toml(&text, &path.display().to_string(), &dir)
+        Self::read_with(path, &[])
     }
 
     /// Reads a track scenario file with `sets` overriding its keys: each `KEY=VALUE`, KEY
@@ -482,14 +477,15 @@ impl TrackScenario {
     /// track, need no copies of the file (whose relative paths would then break). The result
     /// is validated like the file itself; a key the scenario does not know is refused.
     pub fn read_with(path: &Path, sets: &[String]) -> Result<TrackScenario, ScenarioError> {
-        if sets.is_empty() {
-            return Self::read(path);
-        }
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
             path: path.display().to_string(),
             source,
         })?;
         let name = path.display().to_string();
+        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        if sets.is_empty() {
+            return Self::from_toml(&text, &name, &dir);
+        }
         let mut table: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
             path: name.clone(),
             msg: e.to_string(),
@@ -497,7 +493,6 @@ impl TrackScenario {
         for set in sets {
             apply_set(&mut table, set)?;
         }
-        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let label = format!("{name} with --set {}", sets.join(" --set "));
         Self::from_toml(&table.to_string(), &label, &dir)
     }

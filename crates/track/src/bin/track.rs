@@ -259,9 +259,7 @@ fn cmd_check(out: &Path, json: Option<&Path>, until: Option<f64>) -> Result<bool
         rep.write_json(&out.join("track.json"))?;
     }
     if let Some(j) = json {
-        if let Some(p) = j.parent() {
-            std::fs::create_dir_all(p)?;
-        }
+        // write_json makes the folders on the way
         rep.write_json(j)?;
     }
     Ok(rep.all_pass())
@@ -310,9 +308,6 @@ fn cmd_ensemble(runs: &[PathBuf], json: Option<&Path>) -> Result<()> {
     let (report, cases) = track::ensemble::ensemble(runs)?;
     print!("{}", track::ensemble::table(&cases));
     if let Some(p) = json {
-        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(d)?;
-        }
         report.write_json(p)?;
         eprintln!("track ensemble: wrote {}", p.display());
     }
