@@ -88,7 +88,7 @@ fn bad_values_name_their_key() {
     // unknown keys are refused, by name
     let e = err_of(&q.replacen("[track.rail]", "[track.rail]\nsupport_mode = 1", 1));
     assert!(e.contains("support_mode"), "{e}");
-    let e = err_of(&q.replacen("[track.fasteners]", "[track.fasteners]\ndamping = 1.5", 1));
+    let e = err_of(&q.replacen("damping = 0.69", "damping = 1.5", 1));
     assert!(e.contains("track.fasteners.damping"), "{e}");
     let e = err_of(&q.replacen("support = \"springs\"", "support = \"glue\"", 1));
     assert!(e.contains("glue") || e.contains("support"), "{e}");
@@ -138,10 +138,10 @@ fn quick_track_compiles_with_the_stated_geometry_and_loads() {
     );
     assert_eq!(m.fasteners.len(), 5, "one fastener per sleeper");
     let w = &m.world;
-    // the rail-fastener contacts get the ballast's damping ratio unless the scenario says
-    // otherwise (test fastener_damping_reaches_the_rail_fastener_contacts)
+    // the rail-fastener contacts get the quick track's Table A2 pad damping (test
+    // fastener_damping_reaches_the_rail_fastener_contacts)
     assert_eq!(w.pair_props.len(), 5);
-    assert!(w.pair_props.iter().all(|p| p.damping == [0.05, 0.05]));
+    assert!(w.pair_props.iter().all(|p| p.damping == [0.69, 0.69]));
     for (k, &(fd, rd, _)) in m.fasteners.iter().enumerate() {
         let (fd, rd) = (fd as usize, rd as usize);
         let nominal = -1.2 + 0.6 * k as f64;
@@ -275,19 +275,28 @@ fn dem_substeps_compile_and_are_bounded() {
 
 #[test]
 fn fastener_damping_reaches_the_rail_fastener_contacts() {
-    // Table A2's rail pad damping as a ratio on the rail disk over its sleeper
-    let q = quick_text().replacen("[track.fasteners]", "[track.fasteners]\ndamping = 0.69", 1);
-    let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    assert_eq!(sc.track.fasteners.damping, 0.69);
-    let dir = std::env::temp_dir().join(format!("track-build-fd-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
-    assert_eq!(cs.dem.fasteners.len(), 5);
-    assert!(cs.dem.fasteners.iter().all(|f| f.damping == 0.69));
-    let m = cs.dem.build().unwrap();
-    assert_eq!(m.world.pair_props.len(), 5);
-    assert!(m.world.pair_props.iter().all(|p| p.damping == [0.69, 0.69]));
+    // the quick track's Table A2 rail pad damping as a ratio on the rail disk over its
+    // sleeper (0.69); without the key, the ballast's 0.05
+    let shipped = quick_text();
+    let line = "damping = 0.69";
+    assert!(
+        shipped.contains(line),
+        "the quick track's fastener damping line"
+    );
+    let without = shipped.replacen(line, "", 1);
+    for (text, want) in [(shipped.as_str(), 0.69), (without.as_str(), 0.05)] {
+        let sc = TrackScenario::from_toml(text, "t.toml", &scen("")).unwrap();
+        assert_eq!(sc.track.fasteners.damping, want);
+        let dir = std::env::temp_dir().join(format!("track-build-fd-{}", std::process::id()));
+        let b = build(&sc, &dir, false).unwrap();
+        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        assert_eq!(cs.dem.fasteners.len(), 5);
+        assert!(cs.dem.fasteners.iter().all(|f| f.damping == want));
+        let m = cs.dem.build().unwrap();
+        assert_eq!(m.world.pair_props.len(), 5);
+        assert!(m.world.pair_props.iter().all(|p| p.damping == [want, want]));
+    }
 }
 
 /// The quick track with `extra` keys in `[track.load]`, compiled in a folder of its own (`tag`):
