@@ -155,7 +155,7 @@ pub struct QuantityChange {
     pub coupled_change: f64,
     /// |vtdm_change| >= SIGNIFICANT: this quantity decides.
     pub significant: bool,
-    /// Same sign and at least AGREE of the vehicle-track model's change.
+    /// Same sign and at least AGREE of the vehicle-track model's change, as factors ([`agrees`]).
     pub agrees: bool,
 }
 
@@ -173,8 +173,19 @@ pub struct Confirmation {
 /// A relative change of a peak below this (10 %) does not decide.
 pub const SIGNIFICANT: f64 = 0.10;
 /// The coupled change must have the same sign and at least this fraction of the vehicle-track
-/// model's (the two models differ in the bed: an order of magnitude, not a value).
+/// model's, both counted as factors (the two models differ in the bed: an order of
+/// magnitude, not a value). See [`agrees`].
 pub const AGREE: f64 = 0.3;
+
+/// Whether a coupled peak change `rc` follows the vehicle-track model's `rv` (relative
+/// changes, after/before - 1): the same sign, and |ln(1 + rc)| >= AGREE |ln(1 + rv)|. Counted
+/// as factors, a dip that multiplies the vehicle-track model's ballast acceleration by 36 and
+/// the coupled bed's by 10 agrees (an order of magnitude each), where 30 % of the relative
+/// change (+3,470 %) would ask the coupled bed for a factor of 11. For small changes the
+/// two readings coincide (ln(1 + r) ~ r).
+pub fn agrees(rv: f64, rc: f64) -> bool {
+    rv.signum() == rc.signum() && (1.0 + rc).ln().abs() >= AGREE * (1.0 + rv).ln().abs()
+}
 
 fn peak(v: &[f64]) -> f64 {
     v.iter()
@@ -273,7 +284,7 @@ pub fn compare(
             coupled_peak_after: *ca,
             coupled_change: rc,
             significant,
-            agrees: rv.signum() == rc.signum() && rc.abs() >= AGREE * rv.abs(),
+            agrees: agrees(rv, rc),
         });
     }
     let deciding: Vec<&QuantityChange> = quantities.iter().filter(|q| q.significant).collect();
@@ -291,7 +302,8 @@ pub fn compare(
             "confirmed",
             format!(
                 "every quantity the mechanism changes by {:.0} % or more in the vehicle-track \
-                 model changes the same way in the coupled model, by at least {:.0} % of that",
+                 model changes the same way in the coupled model, by at least {:.0} % of that \
+                 (as factors, in log terms)",
                 100.0 * SIGNIFICANT,
                 100.0 * AGREE
             ),

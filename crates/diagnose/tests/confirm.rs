@@ -2,7 +2,9 @@
 //! vehicle-track scenario with the defect written and read back, and the comparison rule.
 //! The end-to-end run (two coupled quick-track runs, a few minutes) is `--ignored`.
 
-use diagnose::confirm::{compare, plan, quick_middle, quick_scenario, Edit, Mapping};
+use diagnose::confirm::{
+    agrees, compare, plan, quick_middle, quick_scenario, Edit, Mapping, AGREE,
+};
 use diagnose::mechanism::Mechanism;
 use diagnose::sensors::{Column, Quantity, Recording, SensorSpec};
 use std::path::{Path, PathBuf};
@@ -280,6 +282,22 @@ fn comparison_confirms_follows_and_rejects() {
     assert_eq!(c.result, "inconclusive");
 }
 
+#[test]
+fn large_changes_agree_as_factors() {
+    // the dipped joint of the end-to-end case: ballast acceleration x 35.7 in the
+    // vehicle-track model, x 9.8 in the coupled bed (an order of magnitude each)
+    assert!(agrees(34.7, 8.8));
+    // as relative changes, 30 % of +3,470 % would have asked for more than x 11
+    let as_relative = |rv: f64, rc: f64| rc >= AGREE * rv;
+    assert!(!as_relative(34.7, 8.8));
+    // x 1.5 against x 35.7 does not follow, nor does a fall against a rise
+    assert!(!agrees(34.7, 0.5));
+    assert!(!agrees(34.7, -0.2));
+    // small changes read as before: +50 % against +16.5 % agrees, against +15 % not
+    assert!(agrees(0.5, 0.165) && !agrees(0.5, 0.10));
+    assert!(agrees(-0.4, -0.2) && !agrees(-0.4, -0.1));
+}
+
 /// The whole confirmation on a made dipped-joint case (the suite's dipped_joint_a): two
 /// coupled quick-track runs.
 /// `cargo test --release -p diagnose --test confirm -- --ignored` (needs the track and server
@@ -331,4 +349,7 @@ fn confirm_coupled_end_to_end_on_a_dipped_joint_case() {
         j["quantities"].as_array().is_some_and(|q| !q.is_empty()),
         "{j}"
     );
+    // the dip raises the sleeper and ballast accelerations and the sleeper displacement in
+    // both models (docs/verification.md, "--confirm coupled")
+    assert_eq!(j["result"], "confirmed", "{j}");
 }

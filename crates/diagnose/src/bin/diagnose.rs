@@ -157,7 +157,7 @@ fn real_main() -> Result<()> {
                 t0.elapsed().as_secs_f64()
             );
             if confirm.is_some() {
-                let c = confirm_coupled(&rec, &d, &out)?;
+                let c = confirm_coupled(&rec, &d, &scenario, &out)?;
                 println!(
                     "confirm coupled: {} ({}); {}",
                     c.result,
@@ -258,9 +258,13 @@ fn track(
 }
 
 /// `--confirm coupled`: the verdict rerun in the coupled quick track (diagnose::confirm).
+/// Both coupled runs take their wheel forces from the site's vehicle-track scenario
+/// (`site_scenario`, the diagnosis' forward model), not from the quick track's own
+/// excitation: the rule compares the two models' changes from one baseline excitation.
 fn confirm_coupled(
     site: &Recording,
     d: &diagnose::analysis::Diagnosis,
+    site_scenario: &std::path::Path,
     out: &std::path::Path,
 ) -> Result<diagnose::confirm::Confirmation> {
     use diagnose::confirm::{
@@ -307,11 +311,8 @@ fn confirm_coupled(
             .and_then(|v| v.as_float())
             .with_context(|| format!("quick-track.toml: track.load.{k}"))
     };
-    let vtdm_rel = load
-        .get("vtdm")
-        .and_then(|v| v.as_str())
-        .context("quick-track.toml: track.load.vtdm")?;
-    let vtdm_path = scen_dir.join(vtdm_rel);
+    let vtdm_path = std::path::absolute(site_scenario)
+        .with_context(|| format!("the site scenario {}", site_scenario.display()))?;
     let vsc = Scenario::from_file(&vtdm_path)?;
     let ws = diagnose::case::wheel_start(&vsc);
     let length = vsc
