@@ -2,7 +2,7 @@
 //! Zhai's model, which the paper (2.4) says reproduces the field's rail and sleeper
 //! vibration, gives the field's rail acceleration (10 g) and sleeper acceleration (2.1 g,
 //! low-passed at 500 Hz as in section 3.2.1) within a quarter each, with a peak wheel force
-//! inside the field's 140.2-180.3 kN. The shipped Fig. 9 excitation (`paper-hxd1.toml`, the
+//! inside the field's 140.2-180.3 kN. Fig. 9's excitation (`paper-hxd1.toml`, the
 //! 0.04 m wave at 0.04 mm) does not: its rail shakes more than five times the field's.
 //! References: the paper's field values (section 3.2.1, 3.2.2), nothing computed here.
 
