@@ -227,6 +227,14 @@ pub struct Bed {
     /// stabilise`), `None` when none: a cached bed is reused only with the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stabilised: Option<(f64, usize)>,
+    /// The tamping the sleepers got in the stabilisation (its settings, as JSON), `None` for
+    /// none: a cached bed is reused only with the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tamped: Option<String>,
+    /// Each sleeper's seat stiffness in the stabilisation's last load cycle (N/m): the force
+    /// over the sleeper's rise when it is unloaded. Empty when not stabilised.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seat_stiffness: Vec<f64>,
 }
 
 impl Bed {

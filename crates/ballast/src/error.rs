@@ -5,12 +5,10 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum BallastError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    // the io error is in the message and not chained as a source: printed with its chain
+    // (`{:#}` in the binaries) it would appear twice
+    #[error("{path}: {err}")]
+    Io { path: PathBuf, err: std::io::Error },
     #[error("{path}: cannot decode PNG: {message}")]
     Png { path: PathBuf, message: String },
     #[error("{path}: cannot read scenario: {message}")]
@@ -30,7 +28,7 @@ impl BallastError {
     pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> BallastError {
         BallastError::Io {
             path: path.to_path_buf(),
-            source,
+            err: source,
         }
     }
 

@@ -545,6 +545,8 @@ pub fn pack(
         sleepers: Vec::new(),
         end_slope: None,
         stabilised: None,
+        tamped: None,
+        seat_stiffness: Vec::new(),
     };
     // 2b. end slopes: cut the compacted box to the trapezoid and let the ends settle freely
     if let Some(sl) = sc.pack.end_slope {

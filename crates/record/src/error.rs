@@ -42,3 +42,51 @@ impl RecordError {
         }
     }
 }
+
+/// An error and its chain of sources as one line, "outer: inner: ...", leaving out a source
+/// whose message the line already holds: many errors here put their source's message in
+/// their own ("{path}: {source}") and also chain it, and anyhow's `{:#}` then printed it twice.
+pub fn chain_message(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        let m = s.to_string();
+        if !out.contains(&m) {
+            out.push_str(": ");
+            out.push_str(&m);
+        }
+        src = s.source();
+    }
+    out
+}
+
+#[cfg(test)]
+mod chain_tests {
+    #[derive(Debug, thiserror::Error)]
+    #[error("{path}: {source}")]
+    struct Outer {
+        path: String,
+        source: std::io::Error,
+    }
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("reading the bed")]
+    struct Top {
+        #[source]
+        inner: Outer,
+    }
+
+    #[test]
+    fn a_source_already_in_the_message_is_printed_once() {
+        let e = Top {
+            inner: Outer {
+                path: "bed.json".into(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+            },
+        };
+        assert_eq!(
+            super::chain_message(&e),
+            "reading the bed: bed.json: no such file"
+        );
+    }
+}

@@ -14,7 +14,7 @@ pub mod signal;
 pub mod verify;
 pub mod vtk;
 
-pub use error::RecordError;
+pub use error::{chain_message, RecordError};
 pub use history::{read_history, Channel, History, HistoryWriter};
 pub use verify::{Case, Report};
 pub use vtk::{write_vtu, CellKind, Field, Piece, PvdSeries};

@@ -41,7 +41,9 @@ pub enum BuildError {
     // transparent: `{:#}` in the binary would print the message twice
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("ballast bed: {0}")]
+    // transparent: `{:#}` in the binary would print the message twice (the message names the
+    // file or key)
+    #[error(transparent)]
     Ballast(#[from] ballast::error::BallastError),
     // transparent: `{:#}` in the binary would print the message twice
     #[error(transparent)]
@@ -183,7 +185,12 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
         .then_some((t.bed.preload, t.bed.preload_cycles));
     if cache.exists() {
         if let Ok(b) = Bed::read(&cache) {
-            if fits(&b) && b.stabilised == want {
+            let tamped = t
+                .bed
+                .tamping
+                .as_ref()
+                .map(|x| serde_json::to_string(x).expect("tamping settings as JSON"));
+            if fits(&b) && b.stabilised == want && b.tamped == tamped {
                 return Ok((b, format!("bed reused from {}", cache.display())));
             }
         }
@@ -196,6 +203,7 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
         g.selection.seed = s;
     }
     g.fill.disk_radius_m = t.bed.disk_radius;
+    let seed = g.selection.seed;
     let dem_spec = DemSpec {
         friction: t.bed.friction,
         damping: t.bed.damping,
@@ -221,25 +229,84 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
         grading: Some(g),
     };
     ps.validate()?;
-    let lib = ballast::pack::shipped_library()?;
-    let mut r = ballast::pack::pack(&ps, &lib, progress)?;
-    if t.bed.crib_height > 0.0 {
-        set_sleepers(&mut r.bed, sc)?;
-        if t.bed.preload > 0.0 && t.bed.preload_cycles > 0 {
-            stabilise(&mut r.bed, t.bed.preload, t.bed.preload_cycles, progress)?;
-        }
-    }
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    r.bed.write(&cache)?;
-    let note = format!(
-        "bed packed ({} stones, {} disks, {:.0} kg/m3, {:.0} s) and saved to {}",
-        r.bed.stones.len(),
-        r.disks,
-        r.bed.bulk_density,
-        r.wall_seconds,
-        cache.display()
+    // the packed bed before its stabilisation, kept as OUT/bed-packed.json: another preload or
+    // tamping of the same packing does not repack (the packing's inputs are in `fits` and the
+    // seed check below)
+    let packed = out.join("bed-packed.json");
+    let key = format!(
+        "seed {} density {} grading {}",
+        seed,
+        t.bed.target_density,
+        gp.display()
     );
-    Ok((r.bed, note))
+    let reuse = Bed::read(&packed).ok().filter(|b| {
+        fits(b) && b.stabilised.is_none() && packed_key(&packed).as_deref() == Some(&key)
+    });
+    let (mut bed, mut note) = match reuse {
+        Some(b) => {
+            let n = format!("packed bed reused from {}", packed.display());
+            (b, n)
+        }
+        None => {
+            let lib = ballast::pack::shipped_library()?;
+            let mut r = ballast::pack::pack(&ps, &lib, progress)?;
+            if t.bed.crib_height > 0.0 {
+                set_sleepers(&mut r.bed, sc)?;
+            }
+            std::fs::create_dir_all(out).map_err(io(out))?;
+            r.bed.write(&packed)?;
+            let kp = packed.with_extension("key");
+            std::fs::write(&kp, &key).map_err(io(&kp))?;
+            let n = format!(
+                "bed packed ({} stones, {} disks, {:.0} kg/m3, {:.0} s)",
+                r.bed.stones.len(),
+                r.disks,
+                r.bed.bulk_density,
+                r.wall_seconds
+            );
+            (r.bed, n)
+        }
+    };
+    if t.bed.crib_height > 0.0 && t.bed.preload > 0.0 && t.bed.preload_cycles > 0 {
+        let t0 = std::time::Instant::now();
+        let rep = stabilise(
+            &mut bed,
+            t.bed.preload,
+            t.bed.preload_cycles,
+            t.bed.tamping.as_ref(),
+            progress,
+        )?;
+        note += &format!(
+            "; stabilised in {:.0} s{}; seat stiffness of the sleepers (MN/m): {}",
+            t0.elapsed().as_secs_f64(),
+            rep.map_or(String::new(), |r| format!(
+                " with tamping ({} steps, largest tine force {:.1} kN)",
+                r.steps,
+                1e-3 * r.max_tine_force
+            )),
+            seat_summary(&bed.seat_stiffness)
+        );
+    }
+    bed.write(&cache)?;
+    note += &format!("; saved to {}", cache.display());
+    Ok((bed, note))
+}
+
+/// What a packed bed was made from (`OUT/bed-packed.key`: seed, density, grading file).
+fn packed_key(packed: &Path) -> Option<String> {
+    std::fs::read_to_string(packed.with_extension("key")).ok()
+}
+
+/// The sleepers' seat stiffnesses in MN/m, with their spread: "12.1 9.3 ...; min/median 0.62".
+pub fn seat_summary(k: &[f64]) -> String {
+    if k.is_empty() {
+        return "none".into();
+    }
+    let mut v = k.to_vec();
+    v.sort_by(f64::total_cmp);
+    let med = v[v.len() / 2];
+    let list: Vec<String> = k.iter().map(|x| format!("{:.1}", 1e-6 * x)).collect();
+    format!("{}; min/median {:.2}", list.join(" "), v[0] / med)
 }
 
 /// Sets the sleepers into a bed packed `depth + crib_height` deep: every stone with a disk in
@@ -293,16 +360,20 @@ pub fn set_sleepers(bed: &mut Bed, sc: &TrackScenario) -> Result<(), BuildError>
 /// pressed down with `force` (N) for 0.04 s and released for 0.04 s, `cycles` times, with PFC
 /// local damping 0.7 (a quasi-static process), then settles for 0.04 s; the stones and sleepers
 /// are written back. The coupled run then starts from a bed compacted under its sleepers
-/// (paper 2.1.2, Fig. 6: "adequately compacted").
+/// (paper 2.1.2, Fig. 6: "adequately compacted"). With `tamping`, the sleepers are then
+/// tamped ([`crate::tamp`]) and the load cycles repeated. Each sleeper's seat stiffness in the
+/// last cycle (the force over its rise on unloading) goes to `bed.seat_stiffness`.
 pub fn stabilise(
     bed: &mut Bed,
     force: f64,
     cycles: usize,
+    tamping: Option<&crate::tamp::TampSpec>,
     progress: bool,
-) -> Result<(), BuildError> {
+) -> Result<Option<crate::tamp::TampReport>, BuildError> {
     use dem::{DemPipeline, DemWorld, Motion, StepParams};
     let spec = bed.dem.clone();
-    let tpl = ballast::sleeper::SleeperTemplate::build(&ballast::sleeper::SleeperSpec::type_iii())?;
+    let sl_spec = ballast::sleeper::SleeperSpec::type_iii();
+    let tpl = ballast::sleeper::SleeperTemplate::build(&sl_spec)?;
     let mut w = DemWorld::new();
     let dem_err = |e: dem::DemError| BuildError::Compiled {
         path: "(bed stabilisation)".into(),
@@ -334,26 +405,71 @@ pub fn stabilise(
     };
     params.dt = ballast::bed::time_step(&w, &spec, &params);
     let phase = (0.04 / params.dt).ceil() as u64;
-    let total = phase * (2 * cycles as u64 + 1);
+    let presses = if tamping.is_some() { 2 } else { 1 };
+    let tamp_steps = tamping.map_or(0, |t| {
+        let len = 0.4; // the tines' travel in and out, an estimate for the progress bar
+        ((2.0 * len / t.insert_speed + t.squeeze / t.squeeze_speed + 0.06) * t.cycles as f64
+            / params.dt) as u64
+    });
+    let total = presses * phase * (2 * cycles as u64 + 1) + tamp_steps;
     let bar = progress.then(|| record::progress::bar(total, "stabilise"));
-    let mut pipe = DemPipeline::new();
-    for c in 0..=2 * cycles {
-        let f = if c % 2 == 0 && c < 2 * cycles {
-            force
-        } else {
-            0.0
-        };
-        for b in &sl_ids {
-            w.bodies.applied[b.0 as usize] = [0.0, -f];
+    let tick = |w: &DemWorld| {
+        if w.step % 500 == 0 {
+            if let Some(b) = &bar {
+                b.set_position(w.step.min(total));
+            }
         }
-        for k in 0..phase {
-            pipe.step(&params, &mut w).map_err(dem_err)?;
-            if k % 500 == 0 {
-                if let Some(b) = &bar {
-                    b.set_position(w.step);
+    };
+    let mut pipe = DemPipeline::new();
+    let press = |w: &mut DemWorld, pipe: &mut DemPipeline| -> Result<Vec<f64>, BuildError> {
+        let mut y_loaded = vec![0.0; sl_ids.len()];
+        let mut stiff = vec![0.0; sl_ids.len()];
+        for c in 0..=2 * cycles {
+            let f = if c % 2 == 0 && c < 2 * cycles {
+                force
+            } else {
+                0.0
+            };
+            for b in &sl_ids {
+                w.bodies.applied[b.0 as usize] = [0.0, -f];
+            }
+            for _ in 0..phase {
+                pipe.step(&params, w).map_err(dem_err)?;
+                tick(w);
+            }
+            for (k, b) in sl_ids.iter().enumerate() {
+                let y = w.bodies.pos[b.0 as usize][1];
+                if c % 2 == 0 {
+                    y_loaded[k] = y;
+                } else {
+                    // 0: not measured, the sleeper did not rise (it was still settling)
+                    let rise = y - y_loaded[k];
+                    stiff[k] = if rise > 0.0 { force / rise } else { 0.0 };
                 }
             }
         }
+        Ok(stiff)
+    };
+    let mut stiff = press(&mut w, &mut pipe)?;
+    let mut report = None;
+    if let Some(ts) = tamping {
+        let half_w = 0.5 * sl_spec.bottom_width;
+        // the tines start above the highest stone
+        w.sync_disks();
+        let top = (0..w.disks.len())
+            .filter(|&d| !sl_ids.iter().any(|b| w.disks.body[d] == b.0))
+            .map(|d| w.disks.pos[d][1] + w.disks.radius[d])
+            .fold(0.0, f64::max)
+            + 0.01;
+        let site = crate::tamp::TampSite {
+            sleepers: &sl_ids,
+            half_width: half_w,
+            top,
+            wall_k: spec.wall_k(),
+        };
+        let r = crate::tamp::tamp(&mut w, &mut pipe, &params, &site, ts, &tick).map_err(dem_err)?;
+        report = Some(r);
+        stiff = press(&mut w, &mut pipe)?;
     }
     dem::check_finite(&w).map_err(dem_err)?;
     if let Some(b) = bar {
@@ -361,6 +477,8 @@ pub fn stabilise(
     }
     bed.stones = ballast::bed::stones_of(&w, &sb);
     bed.stabilised = Some((force, cycles));
+    bed.tamped = tamping.map(|t| serde_json::to_string(t).expect("tamping settings as JSON"));
+    bed.seat_stiffness = stiff;
     let mut w2 = w.clone();
     w2.sync_disks();
     for (ps, b) in bed.sleepers.iter_mut().zip(&sl_ids) {
@@ -370,7 +488,7 @@ pub fn stabilise(
             .map(|d| [w2.disks.pos[d][0], w2.disks.pos[d][1], w2.disks.radius[d]])
             .collect();
     }
-    Ok(())
+    Ok(report)
 }
 
 fn f(v: f64) -> Value {

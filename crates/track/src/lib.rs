@@ -14,3 +14,4 @@ pub mod meta;
 pub mod recordings;
 pub mod scenario;
 pub mod supports;
+pub mod tamp;

@@ -162,6 +162,11 @@ pub struct BedSection {
     /// Load-unload cycles of the stabilisation.
     #[serde(default = "d_cycles")]
     pub preload_cycles: usize,
+    /// Tamping after the first load cycles (`[track.bed.tamping]`, `crate::tamp`): the
+    /// sleepers lifted, ballast squeezed under them by vibrating tines, then the load cycles
+    /// again. Absent: none. Needs crib ballast and a preload.
+    #[serde(default)]
+    pub tamping: Option<crate::tamp::TampSpec>,
 }
 
 fn d_cycles() -> usize {
@@ -544,6 +549,25 @@ impl TrackScenario {
             0.0,
             100.0,
         )?;
+        if let Some(tp) = &b.tamping {
+            if let Err((key, v, why)) = tp.check() {
+                return Err(bad(&key, v, why));
+            }
+            if b.bed_file.is_some() {
+                return Err(bad(
+                    "track.bed.tamping",
+                    "set",
+                    "a shipped track.bed.bed_file is used as it was packed and stabilised: leave bed_file out to pack and tamp a bed",
+                ));
+            }
+            if b.crib_height == 0.0 || b.preload == 0.0 || b.preload_cycles == 0 {
+                return Err(bad(
+                    "track.bed.tamping",
+                    "set",
+                    "tamping needs crib ballast and the sleepers' load cycles (track.bed.crib_height, preload and preload_cycles above 0)",
+                ));
+            }
+        }
         let r = &t.rail;
         if !(2..=100_000).contains(&r.disks) {
             return Err(bad("track.rail.disks", r.disks, "must be in [2, 100000]"));

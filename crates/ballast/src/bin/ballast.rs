@@ -84,7 +84,7 @@ fn exit_code(e: &anyhow::Error) -> i32 {
 
 fn main() {
     if let Err(e) = real_main() {
-        eprintln!("ballast: error: {e:#}");
+        eprintln!("ballast: error: {}", record::chain_message(e.as_ref()));
         std::process::exit(exit_code(&e));
     }
 }

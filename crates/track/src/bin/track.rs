@@ -116,7 +116,7 @@ fn main() {
         Cmd::Verify { out, full, resume } => cmd_verify(&out, full, resume),
     };
     if let Err(e) = r {
-        eprintln!("track: error: {e:#}");
+        eprintln!("track: error: {}", record::chain_message(e.as_ref()));
         std::process::exit(exit_code(&e));
     }
 }
@@ -287,7 +287,7 @@ fn cmd_verify(json: &Path, full: bool, resume: bool) -> Result<()> {
     let figs = cmd_figures(&out);
     let ok = cmd_check(&out, Some(json), None)?;
     if let Err(e) = figs {
-        eprintln!("track verify: {e:#}");
+        eprintln!("track verify: {}", record::chain_message(e.as_ref()));
     }
     eprintln!(
         "track verify: {} in {:.0} s; report {}",

@@ -69,7 +69,7 @@ fn main() {
         Cmd::Bench { repeat } => cmd_bench(repeat),
     };
     if let Err(e) = res {
-        eprintln!("vtdm: error: {e:#}");
+        eprintln!("vtdm: error: {}", record::chain_message(e.as_ref()));
         std::process::exit(exit_code(&e));
     }
 }
