@@ -280,9 +280,10 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
             "; stabilised in {:.0} s{}; seat stiffness of the sleepers (MN/m): {}",
             t0.elapsed().as_secs_f64(),
             rep.map_or(String::new(), |r| format!(
-                " with tamping ({} steps, largest tine force {:.1} kN)",
+                " with tamping ({} steps, largest tine force {:.1} kN, {} stones swept off)",
                 r.steps,
-                1e-3 * r.max_tine_force
+                1e-3 * r.max_tine_force,
+                r.swept
             )),
             seat_summary(&bed.seat_stiffness)
         );
@@ -452,6 +453,7 @@ pub fn stabilise(
     };
     let mut stiff = press(&mut w, &mut pipe)?;
     let mut report = None;
+    let mut crib_top = f64::INFINITY;
     if let Some(ts) = tamping {
         let half_w = 0.5 * sl_spec.bottom_width;
         // the tines start above the highest stone
@@ -461,6 +463,7 @@ pub fn stabilise(
             .map(|d| w.disks.pos[d][1] + w.disks.radius[d])
             .fold(0.0, f64::max)
             + 0.01;
+        crib_top = top + 0.01;
         let site = crate::tamp::TampSite {
             sleepers: &sl_ids,
             half_width: half_w,
@@ -476,6 +479,12 @@ pub fn stabilise(
         b.finish_and_clear();
     }
     bed.stones = ballast::bed::stones_of(&w, &sb);
+    let n0 = bed.stones.len();
+    bed.stones
+        .retain(|s| s.disks.iter().all(|d| d[1] + d[2] <= crib_top));
+    if let Some(r) = &mut report {
+        r.swept = n0 - bed.stones.len();
+    }
     bed.stabilised = Some((force, cycles));
     bed.tamped = tamping.map(|t| serde_json::to_string(t).expect("tamping settings as JSON"));
     bed.seat_stiffness = stiff;

@@ -16,7 +16,9 @@
 //! 3. the tines squeeze towards the sleeper by up to `squeeze`, slowing (and their vibration
 //!    with them) as the ballast's resistance nears `max_force`, pushing the crib ballast under the sleeper's edges into
 //!    the space the lift opened;
-//! 4. the tines are withdrawn and the sleepers released onto the squeezed ballast.
+//! 4. the tines are withdrawn and the sleepers released onto the squeezed ballast; stones
+//!    left above the crib's surface (thrown onto a sleeper's top, say) are swept off at the
+//!    end, as the ballast regulator behind a tamping machine sweeps the sleepers.
 //!
 //! The sleepers' load cycles (`track.bed.preload`) follow, as the dynamic stabiliser and
 //! first traffic follow a tamping machine. The model's tines are walls; the ballast is the
@@ -194,6 +196,9 @@ pub struct TampReport {
     pub steps: u64,
     /// Largest horizontal force on one tine during the squeezes (N).
     pub max_tine_force: f64,
+    /// Stones swept off afterwards: those that the tines threw above the crib's surface
+    /// (onto a sleeper's top, say), removed as a ballast regulator's broom sweeps them.
+    pub swept: usize,
 }
 
 /// Where the tines work: the sleepers' bodies, their bottom half-width (m), the y above which
@@ -225,12 +230,15 @@ pub fn tamp(
     let mut run = |w: &mut DemWorld,
                    pipe: &mut DemPipeline,
                    secs: f64,
-                   set: &mut dyn FnMut(&mut DemWorld, f64)|
+                   set: &mut dyn FnMut(&mut DemWorld, f64) -> bool|
      -> Result<(), dem::DemError> {
         let n = (secs / dt).ceil().max(1.0) as u64;
         let t0 = w.time;
         for _ in 0..n {
-            set(w, w.time - t0);
+            // the phase ends early when `set` says it is done
+            if !set(w, w.time - t0) {
+                break;
+            }
             pipe.step(params, w)?;
             tick(w);
         }
@@ -247,7 +255,7 @@ pub fn tamp(
             };
         }
         if spec.lift > 0.0 {
-            run(w, pipe, lift_t, &mut |_, _| {})?;
+            run(w, pipe, lift_t, &mut |_, _| true)?;
         }
         for b in sleepers {
             w.bodies.motion[b.0 as usize] = Motion::fixed();
@@ -286,18 +294,28 @@ pub fn tamp(
         }
         let len = tines.iter().map(|t| t.2).fold(0.0, f64::max);
         let vib = |t: f64| spec.amplitude * omega * (omega * t).cos();
-        // each tine goes down its own length; all start together, the shorter stop first
+        // each tine goes down its own length, slowing (and its vibration with it) as the
+        // ballast's resistance nears max_force, as the squeeze does: driven at a set speed, a
+        // tine's end pinned stones against the bed below and shot them out of the crib (five
+        // stones thrown up to 1.2 m above the paper bed); a tine that cannot get deeper in
+        // twice the free time squeezes from where it is
         let t_in = len / spec.insert_speed;
         let tin = tines.clone();
-        run(w, pipe, t_in, &mut |w, t| {
-            for &(id, _, l) in &tin {
-                let down = if t < l / spec.insert_speed {
-                    -spec.insert_speed
+        let mut went = vec![0.0; tines.len()];
+        run(w, pipe, 2.0 * t_in, &mut |w, t| {
+            for (k, &(id, _, l)) in tin.iter().enumerate() {
+                let i = id.0 as usize;
+                let f = w.walls.force[i][0].hypot(w.walls.force[i][1]);
+                let yield_ = (1.0 - f / spec.max_force).clamp(0.0, 1.0);
+                let down = if went[k] < l {
+                    spec.insert_speed * yield_
                 } else {
                     0.0
                 };
-                w.walls.motion[id.0 as usize] = WallMotion::Velocity([vib(t), down]);
+                went[k] += down * dt;
+                w.walls.motion[i] = WallMotion::Velocity([yield_ * vib(t), -down]);
             }
+            went.iter().zip(&tin).any(|(g, t)| *g < t.2)
         })?;
         // 3. squeeze (the vibration goes on)
         let t_sq = spec.squeeze / spec.squeeze_speed;
@@ -312,19 +330,22 @@ pub fn tamp(
                 w.walls.motion[i] =
                     WallMotion::Velocity([yield_ * (dir * spec.squeeze_speed + vib(t)), 0.0]);
             }
+            true
         })?;
         max_tine_force = max_tine_force.max(fmax);
         // 4. out, then away; the sleepers are let go
         let tout = tines.clone();
-        run(w, pipe, t_in, &mut |w, t| {
-            for &(id, _, l) in &tout {
-                let up = if t < l / spec.insert_speed {
+        let t_out = went.iter().fold(0.0_f64, |m, &x| m.max(x)) / spec.insert_speed;
+        run(w, pipe, t_out, &mut |w, t| {
+            for (k, &(id, _, _)) in tout.iter().enumerate() {
+                let up = if t < went[k] / spec.insert_speed {
                     spec.insert_speed
                 } else {
                     0.0
                 };
                 w.walls.motion[id.0 as usize] = WallMotion::Velocity([0.0, up]);
             }
+            true
         })?;
         for &(id, _, _) in &tines {
             let i = id.0 as usize;
@@ -337,10 +358,11 @@ pub fn tamp(
         for b in sleepers {
             w.bodies.motion[b.0 as usize] = Motion::free();
         }
-        run(w, pipe, 0.04, &mut |_, _| {})?;
+        run(w, pipe, 0.04, &mut |_, _| true)?;
     }
     Ok(TampReport {
         steps: w.step - step0,
         max_tine_force,
+        swept: 0,
     })
 }

@@ -51,13 +51,20 @@ fn tamping_stiffens_the_sleepers_seat() {
         .expect("a tamping report");
     let (y0, y1) = (sleeper_bottom(&plain), sleeper_bottom(&tamped));
     eprintln!(
-        "sleeper bottom: {y0:.4} m after the load cycles, {y1:.4} m with tamping; {} steps, tine force up to {:.1} kN; seat stiffness {:?} -> {:?}",
+        "sleeper bottom: {y0:.4} m after the load cycles, {y1:.4} m with tamping; {} steps, tine force up to {:.1} kN, {} stones swept; seat stiffness {:?} -> {:?}",
         rep.steps,
         1e-3 * rep.max_tine_force,
+        rep.swept,
         plain.seat_stiffness,
         tamped.seat_stiffness
     );
     assert!(rep.max_tine_force > 0.0, "the tines touched no ballast");
+    assert!(
+        rep.swept * 50 < tamped.stones.len(),
+        "the tines threw {} of {} stones out of the crib",
+        rep.swept,
+        tamped.stones.len()
+    );
     assert!(
         rep.max_tine_force < 2.0 * spec.max_force,
         "the squeeze should yield near max_force ({} N): {} N",
