@@ -230,8 +230,8 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
     };
     ps.validate()?;
     // the packed bed before its stabilisation, kept as OUT/bed-packed.json: another preload or
-    // tamping of the same packing does not repack (the packing's inputs are in `fits` and the
-    // seed check below)
+    // tamping of the same packing does not repack (the packing's inputs: the box in `fits`,
+    // seed, density and grading file in OUT/bed-packed.key)
     let packed = out.join("bed-packed.json");
     let key = format!(
         "seed {} density {} grading {}",
