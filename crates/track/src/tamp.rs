@@ -261,16 +261,16 @@ pub fn tamp(
             w.bodies.motion[b.0 as usize] = Motion::fixed();
         }
         // 2. the tines, one each side of every sleeper, above the ballast
-        let mut tines = Vec::new(); // (wall, direction of the squeeze: +1 towards +x)
+        // (wall, direction of the squeeze: +1 towards +x, depth to go down)
+        let mut tines = Vec::new();
         let (kn, ks) = kn_ks;
+        w.sync_disks();
         for b in sleepers {
-            let d = &w.bodies;
             let i = b.0 as usize;
-            let f0 = d.first_disk[i] as usize;
-            let nd = d.n_disks[i] as usize;
+            let f0 = w.bodies.first_disk[i] as usize;
+            let nd = w.bodies.n_disks[i] as usize;
             let mut xs = 0.0;
             let mut bottom = f64::INFINITY;
-            w.sync_disks();
             for k in f0..f0 + nd {
                 xs += w.disks.pos[k][0];
                 bottom = bottom.min(w.disks.pos[k][1] - w.disks.radius[k]);
