@@ -185,11 +185,7 @@ pub fn bed(sc: &TrackScenario, out: &Path, progress: bool) -> Result<(Bed, Strin
         .then_some((t.bed.preload, t.bed.preload_cycles));
     if cache.exists() {
         if let Ok(b) = Bed::read(&cache) {
-            let tamped = t
-                .bed
-                .tamping
-                .as_ref()
-                .map(|x| serde_json::to_string(x).expect("tamping settings as JSON"));
+            let tamped = t.bed.tamping.as_ref().map(crate::tamp::TampSpec::key);
             if fits(&b) && b.stabilised == want && b.tamped == tamped {
                 return Ok((b, format!("bed reused from {}", cache.display())));
             }
@@ -486,7 +482,7 @@ pub fn stabilise(
         r.swept = n0 - bed.stones.len();
     }
     bed.stabilised = Some((force, cycles));
-    bed.tamped = tamping.map(|t| serde_json::to_string(t).expect("tamping settings as JSON"));
+    bed.tamped = tamping.map(crate::tamp::TampSpec::key);
     bed.seat_stiffness = stiff;
     let mut w2 = w.clone();
     w2.sync_disks();

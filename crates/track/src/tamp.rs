@@ -123,6 +123,12 @@ impl Default for TampSpec {
 }
 
 impl TampSpec {
+    /// The settings as one line of JSON: what `bed.json` records of the tamping it got, and
+    /// what a cached bed is compared by.
+    pub fn key(&self) -> String {
+        serde_json::to_string(self).expect("tamping settings as JSON")
+    }
+
     /// Checks every value; the error names the key (under `track.bed.tamping`).
     pub fn check(&self) -> Result<(), (String, f64, &'static str)> {
         let r = |k: &str, v: f64, lo: f64, hi: f64, why: &'static str| {
@@ -300,10 +306,9 @@ pub fn tamp(
         // stones thrown up to 1.2 m above the paper bed); a tine that cannot get deeper in
         // twice the free time squeezes from where it is
         let t_in = len / spec.insert_speed;
-        let tin = tines.clone();
         let mut went = vec![0.0; tines.len()];
         run(w, pipe, 2.0 * t_in, &mut |w, t| {
-            for (k, &(id, _, l)) in tin.iter().enumerate() {
+            for (k, &(id, _, l)) in tines.iter().enumerate() {
                 let i = id.0 as usize;
                 let f = w.walls.force[i][0].hypot(w.walls.force[i][1]);
                 let yield_ = (1.0 - f / spec.max_force).clamp(0.0, 1.0);
@@ -315,29 +320,25 @@ pub fn tamp(
                 went[k] += down * dt;
                 w.walls.motion[i] = WallMotion::Velocity([yield_ * vib(t), -down]);
             }
-            went.iter().zip(&tin).any(|(g, t)| *g < t.2)
+            went.iter().zip(&tines).any(|(g, t)| *g < t.2)
         })?;
         // 3. squeeze (the vibration goes on)
         let t_sq = spec.squeeze / spec.squeeze_speed;
-        let mut fmax: f64 = 0.0;
-        let tsq = tines.clone();
         run(w, pipe, t_sq, &mut |w, t| {
-            for &(id, dir, _) in &tsq {
+            for &(id, dir, _) in &tines {
                 let i = id.0 as usize;
                 let f = w.walls.force[i][0].abs();
-                fmax = fmax.max(f);
+                max_tine_force = max_tine_force.max(f);
                 let yield_ = (1.0 - f / spec.max_force).clamp(0.0, 1.0);
                 w.walls.motion[i] =
                     WallMotion::Velocity([yield_ * (dir * spec.squeeze_speed + vib(t)), 0.0]);
             }
             true
         })?;
-        max_tine_force = max_tine_force.max(fmax);
         // 4. out, then away; the sleepers are let go
-        let tout = tines.clone();
         let t_out = went.iter().fold(0.0_f64, |m, &x| m.max(x)) / spec.insert_speed;
         run(w, pipe, t_out, &mut |w, t| {
-            for (k, &(id, _, _)) in tout.iter().enumerate() {
+            for (k, &(id, _, _)) in tines.iter().enumerate() {
                 let up = if t < went[k] / spec.insert_speed {
                     spec.insert_speed
                 } else {
