@@ -12,6 +12,7 @@ pub mod figures;
 pub mod loads;
 pub mod meta;
 pub mod recordings;
+pub mod report;
 pub mod scenario;
 pub mod supports;
 pub mod tamp;

@@ -76,6 +76,21 @@ enum Cmd {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// The validation cases of finished runs as a Markdown section: the paper's value, the
+    /// field's, ours (the mean over the runs), the tolerance, the spread over the runs, the
+    /// verdict and links to the figures. Reads RUN/track.json and RUN/track-meta.json.
+    Report {
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Write the section into FILE, between its `<!-- track report: begin [NAME] -->` and
+        /// `<!-- track report: end [NAME] -->` lines (a new FILE gets the markers); without
+        /// --out the section goes to the terminal.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The section's NAME in its marker lines (several generated sections in one file).
+        #[arg(long)]
+        section: Option<String>,
+    },
     /// Run the quick track (or with --full the paper's) end to end and write the report.
     Verify {
         #[arg(long, default_value = "target/verify/track.json")]
@@ -113,6 +128,7 @@ fn main() {
         }),
         Cmd::Supports { out } => cmd_supports(&out),
         Cmd::Ensemble { runs, json } => cmd_ensemble(&runs, json.as_deref()),
+        Cmd::Report { runs, out, section } => cmd_report(&runs, out.as_deref(), section),
         Cmd::Verify { out, full, resume } => cmd_verify(&out, full, resume),
     };
     if let Err(e) = r {
@@ -310,6 +326,28 @@ fn cmd_ensemble(runs: &[PathBuf], json: Option<&Path>) -> Result<()> {
     if let Some(p) = json {
         report.write_json(p)?;
         eprintln!("track ensemble: wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn cmd_report(runs: &[PathBuf], out: Option<&Path>, section: Option<String>) -> Result<()> {
+    // the command line as a user types it, for the section's closing line
+    let invocation = std::iter::once("track".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let opt = track::report::Options {
+        section: section.clone(),
+        out: out.map(Path::to_path_buf),
+        invocation,
+    };
+    let body = track::report::section(runs, &opt)?;
+    match out {
+        Some(f) => {
+            track::report::write(f, &body, section.as_deref())?;
+            eprintln!("track report: wrote {}", f.display());
+        }
+        None => print!("{body}"),
     }
     Ok(())
 }
