@@ -222,7 +222,7 @@ pub fn render(infos: &[RunInfo], cases: &[EnsembleCase], opt: &Options) -> Strin
         format!("ours (mean of {n} runs)")
     };
     s += &format!(
-        "| case (figure) | paper's simulation | field | {ours} | reference, tolerance | \
+        "| case (figure) | paper's simulation | field or literature | {ours} | reference, tolerance | \
          spread over the runs (min-max) | result |\n"
     );
     s += "|---|---|---|---|---|---|---|\n";

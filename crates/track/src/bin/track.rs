@@ -341,13 +341,25 @@ fn cmd_report(runs: &[PathBuf], out: Option<&Path>, section: Option<String>) -> 
         out: out.map(Path::to_path_buf),
         invocation,
     };
-    let body = track::report::section(runs, &opt)?;
-    match out {
+    let done = track::report::section(runs, &opt).and_then(|body| match out {
         Some(f) => {
             track::report::write(f, &body, section.as_deref())?;
             eprintln!("track report: wrote {}", f.display());
+            Ok(())
         }
-        None => print!("{body}"),
+        None => {
+            print!("{body}");
+            Ok(())
+        }
+    });
+    match done {
+        // a folder that is not a finished run or a document without the section's markers is
+        // bad input (exit 2); reading and writing files fail with 3 through the I/O error
+        Err(e @ track::recordings::PostError::Io { .. }) => Err(e.into()),
+        Err(e) => {
+            eprintln!("track: error: {e}");
+            std::process::exit(2)
+        }
+        Ok(()) => Ok(()),
     }
-    Ok(())
 }
