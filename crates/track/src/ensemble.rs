@@ -1,8 +1,7 @@
 //! The cases over several realisations of one track: their mean, spread and how many pass.
 //!
 //! A DEM bed is a granular packing, and a coupled run follows it chaotically: two runs whose
-//! wheel forces differ by 0.016 % move single-sensor peaks by 5-15 % (docs/validation.md, runs
-//! P6 and P8's first train). One run's peak under one sleeper is then a draw, and its pass or
+//! wheel forces differ by 0.016 % move single-sensor peaks by 5-15 % (docs/validation.md, "Realisations"). One run's peak under one sleeper is then a draw, and its pass or
 //! fail with a 25-33 % tolerance partly luck. The ensemble reads the `track.json` of each run
 //! (`track check` writes it) and judges each case's mean over the runs against the same
 //! reference and tolerance, with the runs' spread and the count of runs that pass on their own
