@@ -129,16 +129,15 @@ fn quick_scenario_edits_fasteners_damping_wheels_and_paths() {
     let v: toml::Table = quick.parse().unwrap();
     let kn0 = v["track"]["fasteners"]["kn"].as_float().unwrap();
     let d0 = v["track"]["bed"]["damping"].as_float().unwrap();
-    let vt = Path::new("/tmp/x/vtdm.toml");
+    let tmp = tempfile::tempdir().unwrap();
+    let vt_path = tmp.path().join("vtdm.toml");
+    let vt = vt_path.as_path();
     let text = quick_scenario(&quick, &dir, &Edit::Fastener(2.5), vt, "c1").unwrap();
     let t: toml::Table = text.parse().unwrap();
     assert_eq!(t["name"].as_str(), Some("c1"));
     assert!((t["track"]["fasteners"]["kn"].as_float().unwrap() - 2.5 * kn0).abs() < 1.0);
     assert!((t["track"]["fasteners"]["ks"].as_float().unwrap() - 2.5 * kn0).abs() < 1.0);
-    assert_eq!(
-        t["track"]["load"]["vtdm"].as_str(),
-        Some("/tmp/x/vtdm.toml")
-    );
+    assert_eq!(t["track"]["load"]["vtdm"].as_str(), vt.to_str());
     let bed = t["track"]["bed"]["bed_file"].as_str().unwrap();
     assert!(Path::new(bed).is_absolute() || bed.starts_with(dir.to_str().unwrap()));
     assert!(Path::new(bed).exists(), "{bed}");
@@ -165,14 +164,13 @@ fn quick_scenario_edits_fasteners_damping_wheels_and_paths() {
         .collect();
     assert_eq!(w, vec![3, 4]);
     // the edited scenario is still a track scenario the builder accepts
-    std::fs::create_dir_all("/tmp/confirm-test").unwrap();
-    let p = Path::new("/tmp/confirm-test/c3.toml");
+    let p = tmp.path().join("c3.toml");
     std::fs::write(
-        p,
+        &p,
         quick_scenario(&quick, &dir, &e, &dir.join("vtdm/paper-hxd1.toml"), "c3").unwrap(),
     )
     .unwrap();
-    let sc = track_scenario_reads(p);
+    let sc = track_scenario_reads(&p);
     assert!(sc, "the edited scenario does not read back");
 }
 
@@ -204,12 +202,12 @@ fn vehicle_track_scenario_with_a_defect_is_written_and_read_back() {
         first_contact: 12.5,
     });
     let text = toml::to_string(&sc).unwrap();
-    let out = std::env::temp_dir().join(format!("confirm-vtdm-{}.toml", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("vtdm.toml");
     std::fs::write(&out, text).unwrap();
     let back = vtdm::Scenario::from_file(&out).unwrap();
     assert_eq!(back.defects, sc.defects);
     assert_eq!(back.vehicle.wheel_radius, sc.vehicle.wheel_radius);
-    std::fs::remove_file(out).ok();
 }
 
 fn rec(peaks: &[(&str, Quantity, f64)]) -> Recording {
@@ -307,7 +305,8 @@ fn large_changes_agree_as_factors() {
 fn confirm_coupled_end_to_end_on_a_dipped_joint_case() {
     let exe = PathBuf::from(env!("CARGO_BIN_EXE_diagnose"));
     let sc = root().join("scenarios/diagnose/paper-site.toml");
-    let d = std::env::temp_dir().join(format!("confirm-e2e-{}", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
     let st = std::process::Command::new(&exe)
         .args(["make-case", "--scenario"])
         .arg(&sc)

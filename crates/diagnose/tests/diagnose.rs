@@ -5,7 +5,7 @@ use diagnose::forward::{chain, simulate, RUN};
 use diagnose::mechanism::Mechanism;
 use diagnose::sensors::{default_sensors, Recording};
 use diagnose::verify::{all_cases, quick_cases, run_case, VCase};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use vtdm::Scenario;
 
 fn scenario() -> Scenario {
@@ -13,16 +13,16 @@ fn scenario() -> Scenario {
     Scenario::from_file(&p).unwrap()
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("diagnose-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh directory of this test's own (removed when dropped), so that parallel tests and
+/// other users on the machine never share or clobber one.
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
 }
 
 #[test]
 fn bad_recordings_name_line_column_or_key() {
-    let d = tmp("bad");
+    let tmp = tmp();
+    let d = tmp.path();
     let rec = Recording {
         sensors: default_sensors()[..1].to_vec(),
         columns: vec![diagnose::sensors::Column {
@@ -144,7 +144,8 @@ fn check(c: &VCase, sc: &Scenario, dir: &Path) {
 #[test]
 fn blind_null_case_and_pad_stiffness_case() {
     let sc = scenario();
-    let dir = tmp("blind");
+    let tmp = tmp();
+    let dir = tmp.path();
     let cases: Vec<VCase> = all_cases()
         .into_iter()
         .filter(|c| c.name == "none_a" || c.name == "pad_stiffness_a")
@@ -157,7 +158,8 @@ fn blind_null_case_and_pad_stiffness_case() {
 #[ignore = "one case per mechanism, about 5 minutes on two cores; the full set is `diagnose verify`"]
 fn blind_quick_subset() {
     let sc = scenario();
-    let dir = tmp("quick");
+    let tmp = tmp();
+    let dir = tmp.path();
     use rayon::prelude::*;
     quick_cases().par_iter().for_each(|c| check(c, &sc, &dir));
 }
@@ -165,7 +167,8 @@ fn blind_quick_subset() {
 #[test]
 fn confirm_with_an_unknown_model_is_a_clear_error_not_a_panic() {
     let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/diagnose/paper-site.toml");
-    let d = tmp("confirm");
+    let tmp = tmp();
+    let d = tmp.path();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_diagnose"))
         .args(["run", "--scenario"])
         .arg(&sc)

@@ -359,8 +359,8 @@ mod tests {
             point_data: vec![Field::vector2("disp", &[[1.0, -1.0]; 6])],
             cell_data: vec![Field::scalar("syy", vec![-5.0, -7.5])],
         };
-        let dir = std::env::temp_dir().join(format!("record-vtk-{}", std::process::id()));
-        let p = dir.join("a.vtu");
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.vtu");
         write_vtu(&p, &piece).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         let syy = read_array(&bytes, "syy");
@@ -378,14 +378,16 @@ mod tests {
         assert_eq!(types, vec![9, 9]);
         let offsets = read_array(&bytes, "offsets");
         assert_eq!(i64::from_le_bytes(offsets[8..16].try_into().unwrap()), 8);
-        std::fs::remove_dir_all(dir).ok();
     }
 
     #[test]
     fn bad_pieces_are_errors() {
+        // A writable path, so that only the piece's own fault can make the write fail.
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("never.vtu");
         let mut piece = Piece::vertices(vec![[0.0, 0.0]; 3]);
         piece.point_data.push(Field::scalar("radius", vec![1.0; 2]));
-        let e = write_vtu(Path::new("/tmp/never.vtu"), &piece).unwrap_err();
+        let e = write_vtu(&out, &piece).unwrap_err();
         assert!(e.to_string().contains("radius"), "{e}");
         let piece = Piece {
             points: vec![[0.0, 0.0]; 2],
@@ -394,12 +396,14 @@ mod tests {
             point_data: vec![],
             cell_data: vec![],
         };
-        assert!(write_vtu(Path::new("/tmp/never.vtu"), &piece).is_err());
+        assert!(write_vtu(&out, &piece).is_err());
+        assert!(!out.exists(), "a refused piece leaves no file behind");
     }
 
     #[test]
     fn series_lists_every_snapshot() {
-        let dir = std::env::temp_dir().join(format!("record-pvd-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("series");
         let mut s = PvdSeries::new(&dir, "disks").unwrap();
         let piece = Piece::vertices(vec![[0.0, 1.0], [2.0, 3.0]]);
         s.add(0.0, &piece).unwrap();
@@ -408,6 +412,5 @@ mod tests {
         assert!(pvd.contains("disks_00000.vtu") && pvd.contains("disks_00001.vtu"));
         assert!(dir.join("disks_00001.vtu").exists());
         assert!(s.add(f64::NAN, &piece).is_err());
-        std::fs::remove_dir_all(dir).ok();
     }
 }
