@@ -319,7 +319,7 @@ fn confirm_coupled_end_to_end_on_a_dipped_joint_case() {
             "depth_m=0.001",
         ])
         .args(["--param", "length_m=0.6", "--seed", "51", "--out"])
-        .arg(&d)
+        .arg(d)
         .status()
         .unwrap();
     assert!(st.success());
@@ -328,7 +328,7 @@ fn confirm_coupled_end_to_end_on_a_dipped_joint_case() {
         .args(["run", "--scenario"])
         .arg(&sc)
         .arg("--recording")
-        .arg(&d)
+        .arg(d)
         .arg("--out")
         .arg(&out)
         .args(["--confirm", "coupled"])

@@ -30,12 +30,12 @@ fn bad_recordings_name_line_column_or_key() {
             y: vec![1.0; 30],
         }],
     };
-    rec.write(&d).unwrap();
-    assert!(Recording::read(&d).is_ok());
+    rec.write(d).unwrap();
+    assert!(Recording::read(d).is_ok());
     let csv = std::fs::read_to_string(d.join("recording.csv")).unwrap();
     let bad = csv.replacen("1.000000e0", "x1", 1);
     std::fs::write(d.join("recording.csv"), bad).unwrap();
-    let e = Recording::read(&d).unwrap_err().to_string();
+    let e = Recording::read(d).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("wheel_force"), "{e}");
     std::fs::write(d.join("recording.csv"), &csv).unwrap();
     let toml = std::fs::read_to_string(d.join("sensors.toml")).unwrap();
@@ -44,7 +44,7 @@ fn bad_recordings_name_line_column_or_key() {
         toml.replace("sampling_rate_hz = 1000.0", "sampling_rate_hz = -5.0"),
     )
     .unwrap();
-    let e = Recording::read(&d).unwrap_err().to_string();
+    let e = Recording::read(d).unwrap_err().to_string();
     assert!(
         e.contains("sensors[0].sampling_rate_hz") && e.contains("-5"),
         "{e}"
@@ -54,7 +54,7 @@ fn bad_recordings_name_line_column_or_key() {
         toml.replace("quantity = \"wheel_force\"", "quantity = \"wheel_forces\""),
     )
     .unwrap();
-    let e = Recording::read(&d).unwrap_err().to_string();
+    let e = Recording::read(d).unwrap_err().to_string();
     assert!(e.contains("sensors.toml") && e.contains("quantity"), "{e}");
 }
 
@@ -151,7 +151,7 @@ fn blind_null_case_and_pad_stiffness_case() {
         .filter(|c| c.name == "none_a" || c.name == "pad_stiffness_a")
         .collect();
     use rayon::prelude::*;
-    cases.par_iter().for_each(|c| check(c, &sc, &dir));
+    cases.par_iter().for_each(|c| check(c, &sc, dir));
 }
 
 #[test]
@@ -161,7 +161,7 @@ fn blind_quick_subset() {
     let tmp = tmp();
     let dir = tmp.path();
     use rayon::prelude::*;
-    quick_cases().par_iter().for_each(|c| check(c, &sc, &dir));
+    quick_cases().par_iter().for_each(|c| check(c, &sc, dir));
 }
 
 #[test]
@@ -173,7 +173,7 @@ fn confirm_with_an_unknown_model_is_a_clear_error_not_a_panic() {
         .args(["run", "--scenario"])
         .arg(&sc)
         .arg("--recording")
-        .arg(&d)
+        .arg(d)
         .arg("--out")
         .arg(d.join("out"))
         .args(["--confirm", "flac"])
