@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
-# scripts/bench-dem.sh: the DEM peer benchmark of shared/bench/README.md, run side by side
-# with LAMMPS in the same session on the same machine, so that the speed is an honest ratio.
+# scripts/bench-dem.sh: the DEM peer benchmark of bench/README.md, run side by side with
+# LAMMPS on the same machine at the same time, so that the speed is an honest ratio.
 # Installs Debian's lammps here only (never in CI). Prints particle-steps per second of both
 # codes at 1 and 2 threads/ranks for the 10k bed (20,000 steps) and the 50k bed (5,000 steps),
-# and the ratios. Usage: scripts/bench-dem.sh [10k|50k|all]
+# and the ratios. The beds are the repository's bench/beds/*.xyr.gz; LAMMPS's data files are
+# made from them by scripts/bench-beds.py.
+# Usage: scripts/bench-dem.sh [10k|50k|all] [STEPS]   (STEPS overrides both beds' step counts)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which="${1:-all}"
-shared="${SHARED:-../shared}"
-[ -d "$shared/bench" ] || shared=/work/shared
+steps_arg="${2:-}"
+case "$which" in 10k|50k|all) ;; *) echo "bed '$which' unknown (known: 10k, 50k, all)" >&2; exit 2 ;; esac
+if [ -n "$steps_arg" ] && ! [[ "$steps_arg" =~ ^[1-9][0-9]*$ ]]; then
+  echo "STEPS '$steps_arg' is not a positive whole number" >&2; exit 2
+fi
 if ! command -v lmp >/dev/null 2>&1; then
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends lammps openmpi-bin >/dev/null
@@ -17,7 +22,7 @@ cargo build --release -q -p dem-server
 bin="${CARGO_TARGET_DIR:-target}/release/dem-server"
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
-cp "$shared/bench/lammps/in.bench2d" "$scratch/"
+cp bench/lammps/in.bench2d "$scratch/"
 lammps_rate() { # bed nsteps ranks -> particle-steps/s from LAMMPS's loop time
   local bed=$1 steps=$2 np=$3 log
   if [ "$np" = 1 ]; then
@@ -31,13 +36,14 @@ lammps_rate() { # bed nsteps ranks -> particle-steps/s from LAMMPS's loop time
 for n in 10k 50k; do
   [ "$which" = all ] || [ "$which" = "$n" ] || continue
   steps=20000; [ "$n" = 50k ] && steps=5000
-  gunzip -c "$shared/bench/beds/bed$n.data.gz" > "$scratch/bed$n.data"
+  [ -n "$steps_arg" ] && steps=$steps_arg
+  python3 scripts/bench-beds.py "bench/beds/bed$n.xyr.gz" "$scratch/bed$n.data"
   echo "== bed$n, $steps steps"
   l1=$(lammps_rate "bed$n" "$steps" 1)
-  ours=$("$bin" bench --bed "$shared/bench/beds/bed$n.xyr.gz" --steps "$steps" --threads 1,2 2>/dev/null)
+  ours=$("$bin" bench --bed "bench/beds/bed$n.xyr.gz" --steps "$steps" --threads 1,2 2>/dev/null)
   echo "$ours"
   # the same with LAMMPS's skin of 1 mm (ours defaults to 0.1 mm), for reference
-  "$bin" bench --bed "$shared/bench/beds/bed$n.xyr.gz" --steps "$steps" --threads 1 --skin 1e-3 2>/dev/null
+  "$bin" bench --bed "bench/beds/bed$n.xyr.gz" --steps "$steps" --threads 1 --skin 1e-3 2>/dev/null
   l2=$(lammps_rate "bed$n" "$steps" 2)
   o1=$(echo "$ours" | awk '/threads=1 / {for(i=1;i<=NF;i++) if ($i ~ /^particle-steps/) {split($i,a,"="); print a[2]+0}}')
   o2=$(echo "$ours" | awk '/threads=2 / {for(i=1;i<=NF;i++) if ($i ~ /^particle-steps/) {split($i,a,"="); print a[2]+0}}')

@@ -29,16 +29,17 @@ enum Cmd {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Runs the verification suite and writes the DESIGN.md JSON report.
+    /// Runs the verification suite and writes the JSON report (ARCHITECTURE.md).
     Verify {
         /// Output JSON path.
         #[arg(long, default_value = "target/verify/dem.json")]
         out: PathBuf,
-        /// Skip the peer-benchmark energy check (needs the shared bed file).
+        /// Skip the peer-benchmark energy check (needs the bed file).
         #[arg(long)]
         no_bed: bool,
-        /// Bed used for the energy check.
-        #[arg(long, default_value = "../shared/bench/beds/bed10k.xyr.gz")]
+        /// Bed used for the energy check (default: the repository's, relative to the working
+        /// directory, which the scripts set to the repository root).
+        #[arg(long, default_value = BED10K)]
         bed: PathBuf,
     },
     /// Connects to `fdm-server serve` and runs the DEM side of a coupled scenario.
@@ -70,10 +71,11 @@ enum Cmd {
         #[arg(long, conflicts_with = "restart")]
         resume: bool,
     },
-    /// Times the peer benchmark (shared/bench/README.md) on a bed.
+    /// Times the peer benchmark (bench/README.md) on a bed.
     Bench {
-        /// Bed file (LAMMPS text dump, optionally gzipped).
-        #[arg(long)]
+        /// Bed file (LAMMPS text dump, optionally gzipped; default: the repository's 10k bed,
+        /// relative to the working directory).
+        #[arg(long, default_value = BED10K)]
         bed: PathBuf,
         /// Steps (default 20,000 for beds up to 20k disks, else 5,000).
         #[arg(long)]
@@ -87,9 +89,18 @@ enum Cmd {
     },
 }
 
+/// The repository's 10k peer-benchmark bed, relative to the repository root (bench/README.md).
+const BED10K: &str = "bench/beds/bed10k.xyr.gz";
+
 /// Reads a bed, gunzipping when the name ends in .gz.
 fn read_bed(path: &Path) -> Result<dem::bench::Bed> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading bed {}", path.display()))?;
+    let bytes = std::fs::read(path).with_context(|| {
+        format!(
+            "reading bed {} (relative paths start at the working directory; run from the \
+             repository root, pass --bed, or --no-bed for verify)",
+            path.display()
+        )
+    })?;
     let text = if path.extension().is_some_and(|e| e == "gz") {
         let mut s = String::new();
         flate2::read::GzDecoder::new(&bytes[..])
@@ -102,7 +113,7 @@ fn read_bed(path: &Path) -> Result<dem::bench::Bed> {
     Ok(dem::bench::parse_bed(&text, &path.display().to_string())?)
 }
 
-/// Kinetic energy at step 5,000 of the 10k bed (shared/bench/README.md: LAMMPS 0.02281 J).
+/// Kinetic energy at step 5,000 of the 10k bed (bench/README.md: LAMMPS 0.02281 J).
 fn bench_ke_case(bed: &Path) -> Result<dem::verify::CaseResult> {
     let b = read_bed(bed)?;
     let r = dem::bench::run_bench(&b, 5000, 5000)?;
@@ -195,11 +206,6 @@ fn real_main(cli: Cli) -> Result<i32> {
                 rep.push(to_case(&c));
             }
             if !no_bed {
-                let bed = if bed.exists() {
-                    bed
-                } else {
-                    PathBuf::from("/work/shared/bench/beds/bed10k.xyr.gz")
-                };
                 rep.push(to_case(&bench_ke_case(&bed)?));
             }
             rep.write_json(&out)?;

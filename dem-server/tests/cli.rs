@@ -68,17 +68,11 @@ fn bad_value_exits_with_input_error_naming_the_key() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Kinetic energy at step 5,000 of the 10k bed against LAMMPS (shared/bench/README.md).
+/// Kinetic energy at step 5,000 of the 10k bed against LAMMPS (bench/README.md).
 #[test]
-#[ignore = "about 5 s and needs ../shared/bench"]
+#[ignore = "about 5 s of release-build stepping"]
 fn bench_bed10k_kinetic_energy_matches_lammps() {
-    let bed = [
-        PathBuf::from("../../shared/bench/beds/bed10k.xyr.gz"),
-        PathBuf::from("/work/shared/bench/beds/bed10k.xyr.gz"),
-    ]
-    .into_iter()
-    .find(|p| p.exists())
-    .expect("bed10k.xyr.gz");
+    let bed = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../bench/beds/bed10k.xyr.gz");
     let out = bin()
         .args(["bench", "--steps", "5000", "--threads", "1", "--bed"])
         .arg(&bed)

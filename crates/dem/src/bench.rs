@@ -1,4 +1,4 @@
-//! The peer benchmark of `shared/bench/README.md`: a settled dense bed of 2D disks run with
+//! The peer benchmark of `bench/README.md`: a settled dense bed of 2D disks run with
 //! the law of LAMMPS `gran/hooke/history` (in.bench2d): disks 1 m thick at 2600 kg/m3 with
 //! inertia 1/2 m r^2, kn = kt = 3e8 N/m, normal damping m_eff gamma_n v_n with
 //! gamma_n = 5000 1/s, no tangential damping, Coulomb 0.7 on the total normal force with a
