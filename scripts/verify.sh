@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # scripts/verify.sh SUITE [ARGS...]: runs a verification suite and writes target/verify/SUITE.json
-# (format in DESIGN.md). SUITE is one of: fdm, dem, coupling, vtdm, ballast, track, diagnose, all.
+# (format in ARCHITECTURE.md). SUITE is one of: fdm, dem, coupling, vtdm, ballast, track, diagnose, all.
 # track runs the quick track through both servers (a few minutes); `track --full` the paper's track
 # (about 2.5-2.6 hours at 5e-7 s on two cores, run F3; `track --full --resume` continues it from its newest checkpoint).
 # Exit status is non-zero when any case is outside its tolerance.

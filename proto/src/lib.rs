@@ -41,7 +41,7 @@ pub const MAX_STRING: usize = 65_536;
 /// short and restricted to `[A-Za-z0-9._-]` (no path separators: a peer cannot make the other
 /// side write outside its checkpoint directory).
 pub const MAX_TAG: usize = 128;
-/// The only unit system on the wire (DESIGN.md: SI everywhere, in files and on the wire).
+/// The only unit system on the wire (ARCHITECTURE.md: SI everywhere, in files and on the wire).
 pub const UNITS_SI: &str = "SI";
 
 /// Message kind numbers of the header's `kind` field.
@@ -143,7 +143,7 @@ pub struct Hello {
     /// Unit system; must be [`UNITS_SI`].
     pub units: String,
     /// The run's token, made by the launcher and handed to both sides; a peer without it is
-    /// refused (DESIGN.md: a stray process cannot join a run).
+    /// refused (ARCHITECTURE.md: a stray process cannot join a run).
     pub token: String,
 }
 

@@ -1,5 +1,5 @@
 //! What both server binaries need around a coupled run, kept in one place so the two sides
-//! cannot drift apart: the run token, the timeout flag, and exit codes by cause (DESIGN.md:
+//! cannot drift apart: the run token, the timeout flag, and exit codes by cause (ARCHITECTURE.md:
 //! 2 bad input or a refused handshake, 4 non-finite state, 5 internal, 6 wire fault).
 
 use crate::{CouplingError, TcpOptions};

@@ -10,7 +10,7 @@
 //! F_a += (1 - s) f / w,    F_b += s f / w
 //! ```
 //!
-//! with `w` the DEM slice thickness (DESIGN.md: DEM bodies carry their thickness, paper
+//! with `w` the DEM slice thickness (ARCHITECTURE.md: DEM bodies carry their thickness, paper
 //! Table 1: 1.3 m; FDM forces are per metre). The split keeps the total force exactly and the
 //! moment about any point exactly for contact points on the segment; for a contact point at a
 //! distance `e` off the segment line only the tangential part `f_t` of the force changes its

@@ -1060,7 +1060,7 @@ pub fn run_in_process<F: FdmSide + Send + ?Sized, D: DemSide + ?Sized>(
 }
 
 /// A fresh run token: 32 hex digits from the operating system's random source. The launcher
-/// makes one per run and hands it to both sides (DESIGN.md), e.g. in an environment variable.
+/// makes one per run and hands it to both sides (ARCHITECTURE.md), e.g. in an environment variable.
 pub fn random_token() -> std::io::Result<String> {
     use std::io::Read;
     let mut b = [0u8; 16];

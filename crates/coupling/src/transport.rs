@@ -91,7 +91,7 @@ pub struct TcpOptions {
     /// How long the client retries connecting (the server may still be starting) and the
     /// server waits for a client that presents the token.
     pub connect_timeout: Duration,
-    /// Allow binding a non-loopback address (DESIGN.md: loopback unless told otherwise).
+    /// Allow binding a non-loopback address (ARCHITECTURE.md: loopback unless told otherwise).
     pub allow_remote: bool,
 }
 

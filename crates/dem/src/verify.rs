@@ -1,5 +1,5 @@
 //! Verification cases of issue 3. Each returns a [`CaseResult`] with the reference, its
-//! source and the tolerance; `dem-server verify` writes them in the DESIGN.md format and the
+//! source and the tolerance; `dem-server verify` writes them in the ARCHITECTURE.md format and the
 //! tests in `tests/` assert the same tolerances. See docs/verification.md.
 
 use crate::pipeline::{stable_dt, DemPipeline, StepParams};

@@ -2,7 +2,7 @@
 //! tension cut-off (FLAC's formulation, Itasca FLAC 7 "Constitutive Models", section 1.2.3),
 //! plus the foundation's pressure-dependent modulus of paper Eq. (8).
 //!
-//! Stresses are `[sxx, syy, sxy, szz]`, tension positive (continuum convention, DESIGN.md).
+//! Stresses are `[sxx, syy, sxy, szz]`, tension positive (continuum convention, ARCHITECTURE.md).
 //! Strain increments are `[dexx, deyy, dexy]` with `dexy` the tensor (not engineering) shear
 //! component; plane strain, so `dezz = 0`.
 

@@ -17,7 +17,7 @@ use crate::material::{mean_pressure, Elastic, MohrCoulomb, PressurePower, Stress
 use crate::mesh::Grid;
 use crate::FdmError;
 
-/// The stages of one step, in the order of the physics (STYLE.md item 1).
+/// The stages of one step, in the order of the physics (ARCHITECTURE.md, "The step").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Stage {
     /// Velocities -> strain rates of the four triangles of each zone (mixed discretization).

@@ -1,5 +1,5 @@
 //! The FDM scenario: TOML, SI units, one struct per section, unknown keys rejected, every value
-//! checked before anything runs (DESIGN.md, "Fail at load time"). Errors name the key path, the
+//! checked before anything runs (ARCHITECTURE.md, "Fail at load time"). Errors name the key path, the
 //! value and the allowed range.
 //!
 //! ```toml

@@ -1,4 +1,4 @@
-//! Outputs shared by every solver: verification reports in the JSON format of DESIGN.md,
+//! Outputs shared by every solver: verification reports in the JSON format of ARCHITECTURE.md,
 //! time histories in HDF5 (and CSV), ParaView snapshot series (VTU pieces in a PVD
 //! collection), and progress bars for long runs.
 //!

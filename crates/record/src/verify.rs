@@ -1,5 +1,5 @@
 //! Verification reports: one JSON file per suite, `target/verify/SUITE.json`, in the format of
-//! DESIGN.md. Tests assert the same tolerances, so the JSON and CI agree on what passes.
+//! ARCHITECTURE.md. Tests assert the same tolerances, so the JSON and CI agree on what passes.
 
 use crate::RecordError;
 use serde::{Deserialize, Serialize};

@@ -1,6 +1,6 @@
 //! The validation cases of issue 7: the run's recordings and envelopes against the paper's
 //! figures (section 3.2, Figs. 17-24) and the field values it cites, with the issue's
-//! tolerances (`../shared/reference/targets.md`).
+//! tolerances (`docs/targets.md`).
 //!
 //! What each value is computed from (all peaks over t >= the load start t0):
 //! - rail moments: the raw `rail_m.<k>` history of every rail bond over the ballast bed

@@ -1,8 +1,9 @@
 //! `OUT/track-meta.json`: what the post-processing needs to know about a compiled track
 //! (geometry, sensor names, load timing), written by `track build` next to `OUT/coupled.toml`.
 //!
-//! The field names and units are the contract of `/work/TRACK-CONTRACT.md`; the post-processing
-//! (`recordings`, `figures`, `check`) reads this file instead of re-deriving the geometry.
+//! The field names and units below are the contract between `track build` and the
+//! post-processing (`recordings`, `figures`, `check`), which reads this file instead of
+//! re-deriving the geometry (ARCHITECTURE.md, "Data flow of a coupled run").
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;

@@ -58,7 +58,7 @@ enum Cmd {
     },
 }
 
-/// Exit codes by cause (DESIGN.md): 2 bad input, 3 I/O, 4 non-finite state, 1 otherwise
+/// Exit codes by cause (ARCHITECTURE.md): 2 bad input, 3 I/O, 4 non-finite state, 1 otherwise
 /// (including a verification case outside its tolerance).
 fn exit_code(e: &anyhow::Error) -> i32 {
     use ballast::error::BallastError as B;

@@ -64,7 +64,7 @@ enum Cmd {
     },
 }
 
-/// Exit codes by cause (DESIGN.md): 2 bad input (recording, sensors, scenario, flags),
+/// Exit codes by cause (ARCHITECTURE.md): 2 bad input (recording, sensors, scenario, flags),
 /// 3 I/O, 4 non-finite forward model, 1 otherwise (including failed verification cases).
 fn exit_code(e: &anyhow::Error) -> i32 {
     use diagnose::DiagError as D;
