@@ -5,7 +5,7 @@ use diagnose::forward::{chain, simulate, RUN};
 use diagnose::mechanism::Mechanism;
 use diagnose::sensors::{default_sensors, Recording};
 use diagnose::verify::{all_cases, quick_cases, run_case, VCase};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use vtdm::Scenario;
 
 fn scenario() -> Scenario {
@@ -13,16 +13,16 @@ fn scenario() -> Scenario {
     Scenario::from_file(&p).unwrap()
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("diagnose-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh directory of this test's own (removed when dropped), so that parallel tests and
+/// other users on the machine never share or clobber one.
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
 }
 
 #[test]
 fn bad_recordings_name_line_column_or_key() {
-    let d = tmp("bad");
+    let tmp = tmp();
+    let d = tmp.path();
     let rec = Recording {
         sensors: default_sensors()[..1].to_vec(),
         columns: vec![diagnose::sensors::Column {
@@ -30,12 +30,12 @@ fn bad_recordings_name_line_column_or_key() {
             y: vec![1.0; 30],
         }],
     };
-    rec.write(&d).unwrap();
-    assert!(Recording::read(&d).is_ok());
+    rec.write(d).unwrap();
+    assert!(Recording::read(d).is_ok());
     let csv = std::fs::read_to_string(d.join("recording.csv")).unwrap();
     let bad = csv.replacen("1.000000e0", "x1", 1);
     std::fs::write(d.join("recording.csv"), bad).unwrap();
-    let e = Recording::read(&d).unwrap_err().to_string();
+    let e = Recording::read(d).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("wheel_force"), "{e}");
     std::fs::write(d.join("recording.csv"), &csv).unwrap();
     let toml = std::fs::read_to_string(d.join("sensors.toml")).unwrap();
@@ -44,7 +44,7 @@ fn bad_recordings_name_line_column_or_key() {
         toml.replace("sampling_rate_hz = 1000.0", "sampling_rate_hz = -5.0"),
     )
     .unwrap();
-    let e = Recording::read(&d).unwrap_err().to_string();
+    let e = Recording::read(d).unwrap_err().to_string();
     assert!(
         e.contains("sensors[0].sampling_rate_hz") && e.contains("-5"),
         "{e}"
@@ -54,7 +54,7 @@ fn bad_recordings_name_line_column_or_key() {
         toml.replace("quantity = \"wheel_force\"", "quantity = \"wheel_forces\""),
     )
     .unwrap();
-    let e = Recording::read(&d).unwrap_err().to_string();
+    let e = Recording::read(d).unwrap_err().to_string();
     assert!(e.contains("sensors.toml") && e.contains("quantity"), "{e}");
 }
 
@@ -144,33 +144,36 @@ fn check(c: &VCase, sc: &Scenario, dir: &Path) {
 #[test]
 fn blind_null_case_and_pad_stiffness_case() {
     let sc = scenario();
-    let dir = tmp("blind");
+    let tmp = tmp();
+    let dir = tmp.path();
     let cases: Vec<VCase> = all_cases()
         .into_iter()
         .filter(|c| c.name == "none_a" || c.name == "pad_stiffness_a")
         .collect();
     use rayon::prelude::*;
-    cases.par_iter().for_each(|c| check(c, &sc, &dir));
+    cases.par_iter().for_each(|c| check(c, &sc, dir));
 }
 
 #[test]
 #[ignore = "one case per mechanism, about 5 minutes on two cores; the full set is `diagnose verify`"]
 fn blind_quick_subset() {
     let sc = scenario();
-    let dir = tmp("quick");
+    let tmp = tmp();
+    let dir = tmp.path();
     use rayon::prelude::*;
-    quick_cases().par_iter().for_each(|c| check(c, &sc, &dir));
+    quick_cases().par_iter().for_each(|c| check(c, &sc, dir));
 }
 
 #[test]
 fn confirm_with_an_unknown_model_is_a_clear_error_not_a_panic() {
     let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/diagnose/paper-site.toml");
-    let d = tmp("confirm");
+    let tmp = tmp();
+    let d = tmp.path();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_diagnose"))
         .args(["run", "--scenario"])
         .arg(&sc)
         .arg("--recording")
-        .arg(&d)
+        .arg(d)
         .arg("--out")
         .arg(d.join("out"))
         .args(["--confirm", "flac"])
