@@ -12,8 +12,11 @@ pub mod law;
 pub mod loads;
 pub mod measure;
 pub mod pipeline;
+pub mod rail;
 pub mod relevel;
+pub mod rng;
 pub mod scenario;
+pub mod sleeper;
 pub mod verify;
 pub mod world;
 

@@ -7,14 +7,15 @@
 use crate::loads::{MovingLoad, Wheel};
 use crate::measure::Circle;
 use crate::pipeline::StepParams;
-use crate::verify::{rail, sleeper_disks, splitmix};
+use crate::rail::rail;
+use crate::rail::RAIL_RADIUS;
+use crate::rng::splitmix;
+use crate::sleeper::stacked_rows;
 use crate::world::{
     in_range, non_negative, positive, BondKind, DemWorld, Material, Motion, PairProps, WallMotion,
     NONE,
 };
 
-/// Radius of the paper's rail disks (m, Table 3): disk k sits at x0 + 2 k r.
-pub const RAIL_RADIUS: f64 = 0.075;
 use crate::DemError;
 use serde::Deserialize;
 
@@ -611,7 +612,7 @@ impl Scenario {
             let p = format!("clumps[{k}]");
             let m = mat_of(&format!("{p}.material"), &c.material)?;
             let disks: Vec<([f64; 2], f64)> = match c.preset.as_deref() {
-                Some("sleeper") => sleeper_disks(c.position[0], c.position[1]),
+                Some("sleeper") => stacked_rows(c.position[0], c.position[1]),
                 Some(other) => {
                     return Err(DemError::Scenario(format!(
                         "{p}.preset = \"{other}\": allowed \"sleeper\""

@@ -3,7 +3,10 @@
 //! tests in `tests/` assert the same tolerances. See docs/verification.md.
 
 use crate::pipeline::{stable_dt, DemPipeline, StepParams};
-use crate::world::{BondKind, DemWorld, Material, Motion, ParallelBondSpec, WallMotion};
+use crate::rail::{rail, RAIL_EI, RAIL_RADIUS};
+use crate::rng::splitmix;
+use crate::sleeper::stacked_rows;
+use crate::world::{DemWorld, Material, Motion, WallMotion};
 use crate::DemError;
 use std::f64::consts::PI;
 
@@ -233,42 +236,6 @@ pub fn incline_stick() -> Result<CaseResult, DemError> {
     ))
 }
 
-/// The paper's rail (Table 3): disks of 75 mm at 490 kg/m3, t = 1.3 m, ball stiffness
-/// 2.765e11 N/m (contact stiffness half of it), parallel bonds kn_bar 1.427e12,
-/// ks_bar 5.5297e11 N/m3, lambda 0.497, strengths 1e10. Returns the world and the disk
-/// indices along x from `x0`.
-pub fn rail(w: &mut DemWorld, n: usize, x0: f64) -> Result<Vec<u32>, DemError> {
-    let mat = w.add_material(Material {
-        density: 490.0,
-        kn: 2.765e11 / 2.0,
-        ks: 2.765e11 / 2.0,
-        friction: 0.0,
-        damping_normal: 0.0,
-        damping_shear: 0.0,
-        gamma_n: 0.0,
-    })?;
-    let r = 0.075;
-    let mut ids = Vec::with_capacity(n);
-    for k in 0..n {
-        let b = w.add_disk([x0 + k as f64 * 2.0 * r, 0.0], r, mat, 1.3, Motion::free())?;
-        ids.push(w.bodies.first_disk[b.0 as usize]);
-    }
-    let spec = ParallelBondSpec {
-        kn: 1.427e12,
-        ks: 5.5297e11,
-        radius_multiplier: 0.497,
-        normal_strength: 1e10,
-        shear_strength: 1e10,
-    };
-    for k in 1..n {
-        w.add_bond(ids[k - 1], ids[k], BondKind::Parallel(spec))?;
-    }
-    Ok(ids)
-}
-
-/// EI of the paper's rail: 214 GPa x 4489 cm4.
-pub const RAIL_EI: f64 = 214e9 * 4489e-8;
-
 fn settle_static(
     w: &mut DemWorld,
     p: &StepParams,
@@ -399,12 +366,12 @@ pub fn rail_first_mode(mut w: DemWorld) -> Result<CaseResult, DemError> {
 pub fn rail_support_shares() -> Result<Vec<CaseResult>, DemError> {
     let mut w = DemWorld::new();
     let ids = rail(&mut w, 169, 0.0)?;
-    let r = 0.075;
+    let r = RAIL_RADIUS;
     let pre = 0.005;
     let k = 3.156e7 / 2.0;
     let mut pairs = Vec::new();
     for s in 0..43 {
-        let x = ids[4 * s] as f64 * 0.0 + 4.0 * s as f64 * 0.15;
+        let x = ids[4 * s] as f64 * 0.0 + 4.0 * s as f64 * (2.0 * RAIL_RADIUS);
         let lo = w.add_wall(
             [x - 0.01, -r + pre],
             [x + 0.01, -r + pre],
@@ -456,27 +423,6 @@ pub fn rail_support_shares() -> Result<Vec<CaseResult>, DemError> {
         .collect())
 }
 
-/// Disk centres of the type III sleeper clump: 548 disks of 5 mm in a trapezoidal section
-/// (bottom 23 disks wide, top 17, 27 rows, hexagonal-ish stacking, overlapping rows).
-pub fn sleeper_disks(x: f64, y: f64) -> Vec<([f64; 2], f64)> {
-    let r = 0.005;
-    let mut out = Vec::with_capacity(548);
-    let mut row = 0usize;
-    while out.len() < 548 {
-        let n = 29usize.saturating_sub(row / 4).max(10);
-        let y0 = y + r + row as f64 * 1.8 * r;
-        let width = (n - 1) as f64 * 2.0 * r;
-        for c in 0..n {
-            if out.len() == 548 {
-                break;
-            }
-            out.push(([x - 0.5 * width + c as f64 * 2.0 * r, y0], r));
-        }
-        row += 1;
-    }
-    out
-}
-
 /// Mass of the sleeper clump (548 disks of 5 mm, 3129 kg/m3, t = 2.6 m).
 pub fn sleeper_mass() -> Result<CaseResult, DemError> {
     let mut w = DemWorld::new();
@@ -484,7 +430,7 @@ pub fn sleeper_mass() -> Result<CaseResult, DemError> {
         density: 3129.0,
         ..Material::ballast()
     })?;
-    let b = w.add_clump(&sleeper_disks(0.0, 0.0), m, 2.6, Motion::free())?;
+    let b = w.add_clump(&stacked_rows(0.0, 0.0), m, 2.6, Motion::free())?;
     Ok(CaseResult::rel(
         "sleeper_clump_mass",
         w.bodies.mass[b.0 as usize],
@@ -534,15 +480,6 @@ pub fn clump_spin() -> Result<CaseResult, DemError> {
         "-",
         "conservation of angular momentum of a free rigid body (no torque about its centroid)",
     ))
-}
-
-/// Deterministic pseudo-random numbers in [0, 1) (SplitMix64).
-pub fn splitmix(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// A box of `nx` x `ny` disks (radii 4 to 6 mm, seeded) in columns of touching disks, frictionless side walls and a frictional floor. Returns the world and the floor id.
@@ -724,7 +661,7 @@ pub fn rail_moment_simply_supported(w: &DemWorld) -> CaseResult {
     CaseResult::rel(
         "rail_moment_simply_supported",
         max,
-        p * (l - 0.15) / 4.0,
+        p * (l - 2.0 * RAIL_RADIUS) / 4.0,
         0.01,
         "N m",
         "Euler-Bernoulli moment diagram P x / 2 of a simply supported beam, at the bond next to mid-span",
@@ -735,7 +672,7 @@ pub fn rail_moment_simply_supported(w: &DemWorld) -> CaseResult {
 /// 350 kg sleeper + about 4 kg fastener (2.1.2); and the settlement of three rail disks
 /// resting on fasteners of a fixed sleeper, m g / kn with the fastener's kn = 1.2e8 N/m.
 pub fn fasteners() -> Result<Vec<CaseResult>, DemError> {
-    let top = sleeper_disks(0.15, 0.0)
+    let top = stacked_rows(0.15, 0.0)
         .iter()
         .map(|d| d.0[1] + d.1)
         .fold(f64::NEG_INFINITY, f64::max);
@@ -746,7 +683,7 @@ pub fn fasteners() -> Result<Vec<CaseResult>, DemError> {
              [[clumps]]\nname = \"sleeper\"\nmaterial = \"concrete\"\nthickness = 2.6\n\
              preset = \"sleeper\"\nposition = [0.15, 0.0]\nmotion = \"{motion}\"\n\
              [rail]\nn = 3\nx0 = 0.0\ny = {:.17e}\n",
-            top + 2.0 * 0.02 + 0.075
+            top + 2.0 * 0.02 + RAIL_RADIUS
         );
         for k in 0..n {
             t.push_str(&format!(

@@ -10,7 +10,7 @@ use dem::{DemPipeline, DemWorld, Material, Motion, StepParams, WallMotion};
 fn forces_equal_and_opposite_and_moments_balance() {
     let mut s = 3u64;
     for _ in 0..1000 {
-        let mut rnd = || dem::verify::splitmix(&mut s) - 0.5;
+        let mut rnd = || dem::rng::splitmix(&mut s) - 0.5;
         let xi = [rnd() * 0.01, rnd() * 0.01];
         let ang = rnd() * 6.0;
         let ri = 0.005 + 0.002 * rnd();
@@ -149,7 +149,7 @@ fn broad_phase_with_large_disks_finds_every_close_pair() {
     let mut w = DemWorld::new();
     let m = w.add_material(Material::ballast()).unwrap();
     let mut s = 11u64;
-    let mut rnd = || dem::verify::splitmix(&mut s);
+    let mut rnd = || dem::rng::splitmix(&mut s);
     for k in 0..3000 {
         let c = [rnd() * 6.0 - 3.0, rnd() * 0.5];
         if k % 10 == 0 {

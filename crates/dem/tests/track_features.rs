@@ -161,7 +161,7 @@ thickness = 1.0
 
 fn fastened(motion: &str) -> String {
     // the preset's top: the highest member disk's y + r
-    let top = dem::verify::sleeper_disks(0.15, 0.0)
+    let top = dem::sleeper::stacked_rows(0.15, 0.0)
         .iter()
         .map(|d| d.0[1] + d.1)
         .fold(f64::NEG_INFINITY, f64::max);

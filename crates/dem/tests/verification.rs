@@ -52,7 +52,7 @@ fn rail_support_shares() {
 #[test]
 fn sleeper_clump_mass() {
     let c = verify::sleeper_mass().unwrap();
-    assert_eq!(verify::sleeper_disks(0.0, 0.0).len(), 548);
+    assert_eq!(dem::sleeper::stacked_rows(0.0, 0.0).len(), 548);
     check(&c);
 }
 

@@ -113,7 +113,7 @@ fn velocity_controlled_body_moves_as_prescribed() {
 #[test]
 fn moving_load_splits_linearly_between_rail_disks() {
     let mut w = DemWorld::new();
-    let ids = dem::verify::rail(&mut w, 5, 0.0).unwrap();
+    let ids = dem::rail::rail(&mut w, 5, 0.0).unwrap();
     let ml = MovingLoad {
         rail: ids.clone(),
         x0: 0.15,
