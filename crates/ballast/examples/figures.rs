@@ -5,10 +5,10 @@
 use ballast::fill::{quality, FillSpec};
 use ballast::geom::P2;
 use ballast::grading::{report, select, select_by, GradingScenario, SieveMeasure};
+use ballast::library::library_round_trip;
 use ballast::library::Stone;
 use ballast::shapes::{generate, write_sheets, LibrarySpec};
 use ballast::sleeper::{SleeperSpec, SleeperTemplate};
-use ballast::verification::library_round_trip;
 use record::plot::{write_png, Panel, Series};
 use std::path::Path;
 

@@ -266,7 +266,7 @@ pub fn shipped_library() -> Result<Vec<Vec<P2>>, BallastError> {
         std::process::id(),
         std::thread::current().id()
     ));
-    let lib = crate::verification::library_round_trip(&dir);
+    let lib = crate::library::library_round_trip(&dir);
     std::fs::remove_dir_all(&dir).ok();
     Ok(lib?.shapes())
 }
@@ -574,26 +574,8 @@ pub fn pack(
         for i in 0..ss.count {
             let xc = 0.5 * width + (i as f64 - 0.5 * (ss.count as f64 - 1.0)) * ss.spacing_m;
             let (x0, x1) = (xc - 0.17, xc + 0.17);
-            let base = bed
-                .stones
-                .iter()
-                .flat_map(|s| s.disks.iter())
-                .filter(|d| d[0] + d[2] > x0 && d[0] - d[2] < x1)
-                .map(|d| d[1] + d[2])
-                .fold(0.0, f64::max)
-                + 0.001;
-            placed.push(PlacedSleeper {
-                disks: tpl
-                    .disks
-                    .iter()
-                    .map(|d| [xc + d.centre[0], base + d.centre[1], d.radius])
-                    .collect(),
-                fastener: [
-                    xc + tpl.fastener.centre[0],
-                    base + tpl.fastener.centre[1],
-                    tpl.fastener.radius,
-                ],
-            });
+            let under = |d: &[f64; 3]| d[0] + d[2] > x0 && d[0] - d[2] < x1;
+            placed.push(tpl.seated_on(&bed.stones, xc, under, 0.001));
         }
         let ids = add_sleepers(&mut w, &placed, spec)?;
         params.dt = params.dt.min(time_step(&w, spec, &params));

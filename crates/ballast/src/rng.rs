@@ -1,7 +1,8 @@
 //! A small deterministic PRNG (SplitMix64, Steele, Lea and Flood 2014; the seeding generator of
 //! Java's SplittableRandom and of xoshiro). The library, the selection and every test depend on
 //! the same seed giving the same numbers on every machine and thread count, which a hand-written
-//! generator of a dozen lines guarantees without a dependency.
+//! generator of a dozen lines guarantees without a dependency. The step itself is the DEM's
+//! ([`dem::rng::splitmix_u64`]), so both crates draw the same sequence from one routine.
 
 #[derive(Debug, Clone)]
 pub struct SplitMix64 {
@@ -14,11 +15,7 @@ impl SplitMix64 {
     }
 
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        dem::rng::splitmix_u64(&mut self.state)
     }
 
     /// Uniform in [0, 1) with 53 random bits.

@@ -13,6 +13,7 @@
 //! 4 kg / (pi (20 mm)^2 x 3184 kg/m^3) = 1.00 m for the fastener. [`SleeperTemplate`] computes
 //! the disk densities from the masses and these thicknesses, so they come out as Table 3's.
 
+use crate::bed::{BedStone, PlacedSleeper};
 use crate::error::BallastError;
 use crate::fill::{hex_lattice, Disk};
 use crate::geom::{self, P2};
@@ -161,6 +162,43 @@ impl SleeperTemplate {
             fastener_mass: spec.fastener_mass,
         })
     }
+    /// The sleeper and its fastener laid with the template's origin (the centre of the bottom
+    /// face) at (xc, base), as world-frame disks (x, y, r).
+    pub fn placed_at(&self, xc: f64, base: f64) -> PlacedSleeper {
+        PlacedSleeper {
+            disks: self
+                .disks
+                .iter()
+                .map(|d| [xc + d.centre[0], base + d.centre[1], d.radius])
+                .collect(),
+            fastener: [
+                xc + self.fastener.centre[0],
+                base + self.fastener.centre[1],
+                self.fastener.radius,
+            ],
+        }
+    }
+
+    /// Seats the sleeper centred at `xc` on a bed: its bottom lies `clearance` above the highest
+    /// top of the stone disks (x, y, r) that `under` says are in its footprint (above y = 0
+    /// where none are). `ballast pack` and `track build` place their sleepers with this; each
+    /// passes its own footprint test.
+    pub fn seated_on(
+        &self,
+        stones: &[BedStone],
+        xc: f64,
+        under: impl Fn(&[f64; 3]) -> bool,
+        clearance: f64,
+    ) -> PlacedSleeper {
+        let base = stones
+            .iter()
+            .flat_map(|s| s.disks.iter())
+            .filter(|d| under(d))
+            .map(|d| d[1] + d[2])
+            .fold(0.0, f64::max)
+            + clearance;
+        self.placed_at(xc, base)
+    }
 }
 
 #[cfg(test)]
@@ -195,5 +233,28 @@ mod tests {
         sp.height = -1.0;
         let e = SleeperTemplate::build(&sp).unwrap_err().to_string();
         assert!(e.contains("sleeper.height"), "{e}");
+    }
+
+    #[test]
+    fn seated_on_the_highest_disk_in_the_footprint() {
+        let s = SleeperTemplate::build(&SleeperSpec::type_iii()).unwrap();
+        let stones = vec![
+            BedStone {
+                disks: vec![[0.0, 0.10, 0.01], [1.0, 0.50, 0.01]],
+            },
+            BedStone {
+                disks: vec![[0.1, 0.20, 0.02]],
+            },
+        ];
+        let p = s.seated_on(&stones, 0.05, |d| d[0] < 0.5, 1e-3);
+        let bottom = p
+            .disks
+            .iter()
+            .map(|d| d[1] - d[2])
+            .fold(f64::INFINITY, f64::min);
+        // the stone at x = 1 is outside the footprint; the top of the other is 0.22 m
+        assert!((bottom - 0.221).abs() < 1e-9, "{bottom}");
+        assert_eq!(p.disks.len(), s.disks.len());
+        assert!((p.fastener[0] - 0.05).abs() < 1e-12);
     }
 }

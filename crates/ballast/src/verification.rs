@@ -4,14 +4,12 @@
 
 use crate::error::BallastError;
 use crate::fill::{quality, FillQuality, FillSpec};
-use crate::geom::{self, ShapeStats, P2};
+use crate::geom::P2;
 use crate::grading::{report, select_by, GradingReport, GradingScenario};
-use crate::library::{outlines_from_dir, ImageOptions, Outline, Stone};
-use crate::shapes::{generate, write_sheets, LibrarySpec};
+use crate::library::{library_round_trip, Stone};
 use crate::sleeper::{SleeperSpec, SleeperTemplate};
 use record::{Case, Report};
 use std::f64::consts::PI;
-use std::path::Path;
 
 pub const CHINA_BED: &str =
     include_str!("../../../scenarios/ballast/grading-china-heavy-haul.toml");
@@ -19,93 +17,6 @@ pub const CHINA_SHEAR_BOX: &str =
     include_str!("../../../scenarios/ballast/grading-china-shear-box.toml");
 pub const EN13450: &str = include_str!("../../../scenarios/ballast/grading-en13450.toml");
 pub const AREMA_4A: &str = include_str!("../../../scenarios/ballast/grading-arema-4a.toml");
-
-/// The shipped library after the image path, each outline matched to the polygon it was
-/// drawn from.
-pub struct LibraryRoundTrip {
-    pub outlines: Vec<Outline>,
-    /// For each outline, the generated polygon (m, centroid at the origin).
-    pub generated: Vec<Vec<P2>>,
-}
-
-impl LibraryRoundTrip {
-    /// Mean of |A_extracted - A_generated| / A_generated.
-    pub fn mean_area_error(&self) -> f64 {
-        self.outlines
-            .iter()
-            .zip(&self.generated)
-            .map(|(o, g)| {
-                let a = geom::signed_area(g);
-                (o.area - a).abs() / a
-            })
-            .sum::<f64>()
-            / self.outlines.len() as f64
-    }
-
-    pub fn shapes(&self) -> Vec<Vec<P2>> {
-        self.outlines.iter().map(|o| o.points.clone()).collect()
-    }
-
-    pub fn stats(&self) -> Vec<ShapeStats> {
-        self.outlines
-            .iter()
-            .map(|o| geom::shape_stats(&o.points))
-            .collect()
-    }
-}
-
-/// Generates the shipped library (`LibrarySpec::shipped`), writes its PNG sheets to `dir`,
-/// reads them back through the image path and matches every outline to its generator polygon
-/// by position. Errors if a stone is lost or found twice.
-pub fn library_round_trip(dir: &Path) -> Result<LibraryRoundTrip, BallastError> {
-    let spec = LibrarySpec::shipped();
-    let gen = generate(&spec);
-    let placed = write_sheets(&gen, &spec, dir)?;
-    let outs = outlines_from_dir(dir, spec.pixel_size, &ImageOptions::default())?;
-    if outs.len() != gen.len() {
-        return Err(BallastError::invalid(
-            "library round trip",
-            format!("{} outlines read back", outs.len()),
-            &format!("expected {} stones", gen.len()),
-        ));
-    }
-    let mut generated = Vec::with_capacity(outs.len());
-    let mut used = vec![false; gen.len()];
-    for o in &outs {
-        let file = o.source.split('#').next().unwrap_or("");
-        let best = placed
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| {
-                p.file
-                    .file_name()
-                    .map(|f| f.to_string_lossy() == file)
-                    .unwrap_or(false)
-            })
-            .min_by(|a, b| {
-                geom::dist(a.1.position, o.position)
-                    .total_cmp(&geom::dist(b.1.position, o.position))
-            })
-            .map(|(i, _)| i);
-        match best {
-            Some(i) if !used[i] => {
-                used[i] = true;
-                generated.push(gen[i].clone());
-            }
-            _ => {
-                return Err(BallastError::invalid(
-                    "library round trip",
-                    &o.source,
-                    "matches no generated stone, or one already matched",
-                ))
-            }
-        }
-    }
-    Ok(LibraryRoundTrip {
-        outlines: outs,
-        generated,
-    })
-}
 
 /// Fill qualities of all library shapes by `spec`.
 pub fn fill_qualities(shapes: &[Vec<P2>], spec: &FillSpec) -> Vec<FillQuality> {

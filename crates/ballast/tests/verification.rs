@@ -3,8 +3,9 @@
 use ballast::fill::FillSpec;
 use ballast::grading::GradingScenario;
 use ballast::image::read_png;
+use ballast::library::library_round_trip;
 use ballast::shapes::{generate, write_sheets, LibrarySpec};
-use ballast::verification::{self, fill_qualities, grading_run, library_round_trip};
+use ballast::verification::{self, fill_qualities, grading_run};
 use std::path::Path;
 
 fn tmp(name: &str) -> std::path::PathBuf {

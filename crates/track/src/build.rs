@@ -31,7 +31,7 @@ use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
 /// Rail disk radius (m), Table 3.
-pub const RAIL_R: f64 = 0.075;
+pub const RAIL_R: f64 = dem::rail::RAIL_RADIUS;
 /// Distance between rail disk centres (m): touching 75 mm disks.
 pub const RAIL_SPACING: f64 = 2.0 * RAIL_R;
 
@@ -328,26 +328,8 @@ pub fn set_sleepers(bed: &mut Bed, sc: &TrackScenario) -> Result<(), BuildError>
     bed.sleepers = xs
         .iter()
         .map(|&xc| {
-            let base = bed
-                .stones
-                .iter()
-                .flat_map(|s| s.disks.iter())
-                .filter(|d| (d[0] - xc).abs() < half_w + d[2])
-                .map(|d| d[1] + d[2])
-                .fold(0.0, f64::max)
-                + 5e-4;
-            ballast::bed::PlacedSleeper {
-                disks: tpl
-                    .disks
-                    .iter()
-                    .map(|d| [xc + d.centre[0], base + d.centre[1], d.radius])
-                    .collect(),
-                fastener: [
-                    xc + tpl.fastener.centre[0],
-                    base + tpl.fastener.centre[1],
-                    tpl.fastener.radius,
-                ],
-            }
+            let under = |d: &[f64; 3]| (d[0] - xc).abs() < half_w + d[2];
+            tpl.seated_on(&bed.stones, xc, under, 5e-4)
         })
         .collect();
     Ok(())

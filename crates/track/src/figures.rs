@@ -804,7 +804,7 @@ fn vectors(
             };
             // the rail is left out: its accelerations are 10 to 100 times the ballast's and
             // would leave the ballast arrows invisible at a common scale
-            let rail = |r: f64| r >= 0.5 * dem::scenario::RAIL_RADIUS;
+            let rail = |r: f64| r >= 0.5 * dem::rail::RAIL_RADIUS;
             let radius = s.dem.point_scalar("radius");
             let keep: Vec<[f64; 2]> = dem_v
                 .iter()
