@@ -203,40 +203,12 @@ impl DemPipeline {
         if let Some(r) = &self.relevel {
             r.apply(world, params.dt);
         }
+        let dt = params.dt;
         if let Some(y) = params.freeze_below {
-            let n_before = self.frozen.len();
-            let b = &mut world.bodies;
-            for k in 0..b.pos.len() {
-                if b.pos[k][1] < y && b.motion[k].fix != [true; 3] {
-                    b.motion[k] = crate::world::Motion {
-                        fix: [true; 3],
-                        velocity: [0.0; 2],
-                        omega: 0.0,
-                    };
-                    b.vel[k] = [0.0; 2];
-                    b.omega[k] = 0.0;
-                    self.frozen.push(k as u32);
-                }
-            }
-            if self.frozen.len() > n_before {
-                // the per-body "free" flags are refreshed by the rebuild
-                world.dirty = true;
-            }
+            self.freeze_below(y, world);
         }
         // broad_phase
-        let need = world.dirty
-            || self.ref_disk.len() != world.disks.len()
-            || self.ref_wall.len() != world.walls.len()
-            || {
-                let mut wmax: f64 = 0.0;
-                for (w, e) in world.walls.ends.iter().enumerate() {
-                    for (p, r) in e.iter().zip(&self.ref_wall[w]) {
-                        wmax = wmax.max(((p[0] - r[0]).powi(2) + (p[1] - r[1]).powi(2)).sqrt());
-                    }
-                }
-                2.0 * self.max_disp > params.skin || self.max_disp + wmax > params.skin
-            };
-        if need {
+        if self.needs_rebuild(params, world) {
             world.sync_disks();
             self.rebuild(params, world);
             self.timers.rebuilds += 1;
@@ -245,230 +217,24 @@ impl DemPipeline {
 
         // geometry: disk positions were placed at the end of the previous integrate; pack what
         // the contact kernels read of each disk and its body into one cache line per disk.
-        {
-            let d = &world.disks;
-            let b = &world.bodies;
-            self.kin.resize(d.len(), DiskKin::default());
-            self.kin
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(4 * params.min_chunk)
-                .for_each(|(k, q)| {
-                    let bi = d.body[k] as usize;
-                    *q = DiskKin {
-                        x: d.pos[k],
-                        r: d.radius[k],
-                        w: b.omega[bi],
-                        bx: b.pos[bi],
-                        v: b.vel[bi],
-                    };
-                });
-        }
+        self.pack_kinematics(params, world);
         t0 = self.timers.add(Stage::Geometry, t0);
 
         // laws
-        let dt = params.dt;
-        let total = params.coulomb_on_total;
-        {
-            let bonds = &world.bonds;
-            let pk = &self.kin;
-            let kin = |d: usize| {
-                let q = &pk[d];
-                Kin {
-                    x: q.bx,
-                    v: q.v,
-                    w: q.w,
-                }
-            };
-            let props = &world.contacts.props;
-            world
-                .contacts
-                .force
-                .resize(world.contacts.disk.len(), [0.0; 4]);
-            let nc = world.contacts.disk.len();
-            let nb = world.bodies.len();
-            let clen = nc.div_ceil(CHUNKS).max(1);
-            self.acc.resize(CHUNKS * nb.max(1), [0.0; 3]);
-            let body = &world.disks.body;
-            let ranges = &self.chunk_range;
-            let keep = params.keep_contact_forces;
-            world
-                .contacts
-                .disk
-                .par_chunks_mut(clen)
-                .zip(world.contacts.force.par_chunks_mut(clen))
-                .zip(self.acc.par_chunks_mut(nb.max(1)))
-                .enumerate()
-                // small lists in one task: the same chunks in the same order, no wake-ups
-                .with_min_len(if nc < 4 * params.min_chunk { CHUNKS } else { 1 })
-                .for_each(|(ci, ((cs, fs), acc))| {
-                    let (lo, hi) = ranges[ci];
-                    acc[lo..hi].fill([0.0; 3]);
-                    for (c, out) in cs.iter_mut().zip(fs.iter_mut()) {
-                        let (i, j) = (c.i as usize, c.j as usize);
-                        let strength = if law::is_bonded(c) {
-                            match bonds.kind[c.bond as usize] {
-                                BondKind::Contact {
-                                    normal_strength,
-                                    shear_strength,
-                                } => Some((
-                                    normal_strength,
-                                    shear_strength,
-                                    bonds.state[c.bond as usize].rest,
-                                )),
-                                BondKind::Parallel(_) => None,
-                            }
-                        } else {
-                            None
-                        };
-                        let r = law::linear_slip_disks(
-                            c,
-                            &props[c.prop as usize],
-                            pk[i].x,
-                            pk[i].r,
-                            &kin(i),
-                            pk[j].x,
-                            pk[j].r,
-                            &kin(j),
-                            dt,
-                            total,
-                            strength,
-                        );
-                        if keep {
-                            *out = r;
-                        }
-                        if r[0] != 0.0 || r[1] != 0.0 || r[2] != 0.0 || r[3] != 0.0 {
-                            let (bi, bj) = (body[i] as usize, body[j] as usize);
-                            let a = &mut acc[bi];
-                            a[0] -= r[0];
-                            a[1] -= r[1];
-                            a[2] += r[2];
-                            let a = &mut acc[bj];
-                            a[0] += r[0];
-                            a[1] += r[1];
-                            a[2] += r[3];
-                        }
-                    }
-                });
-            let walls = &world.walls;
-            world
-                .contacts
-                .wall
-                .par_iter_mut()
-                .with_min_len(params.min_chunk)
-                .for_each(|c| {
-                    let d = c.disk as usize;
-                    let w = c.wall as usize;
-                    law::linear_slip_wall(
-                        c,
-                        walls.ends[w],
-                        walls.end_vel[w],
-                        pk[d].x,
-                        pk[d].r,
-                        &kin(d),
-                        dt,
-                        total,
-                    );
-                });
-        }
+        self.contact_laws(params, world);
         if !world.bonds.is_empty() {
-            for c in world.contacts.disk.iter_mut() {
-                if c.bond != NONE && c.bond & BROKEN_BIT != 0 {
-                    let b = (c.bond & !BROKEN_BIT) as usize;
-                    world.bonds.state[b].broken = true;
-                    c.bond = NONE;
-                }
-            }
+            release_broken_bonds(world);
         }
-        // wall resultants, serial in list order
-        for w in 0..world.walls.len() {
-            world.walls.force[w] = [0.0; 2];
-            world.walls.n_contacts[w] = 0;
-        }
-        for c in &world.contacts.wall {
-            if c.f != [0.0; 2] {
-                let w = c.wall as usize;
-                world.walls.force[w][0] -= c.f[0];
-                world.walls.force[w][1] -= c.f[1];
-                world.walls.n_contacts[w] += 1;
-            }
-        }
+        wall_resultants(world);
         t0 = self.timers.add(Stage::Laws, t0);
 
         // bonds
-        {
-            let disks = &world.disks;
-            let bodies = &world.bodies;
-            let pair = &world.bonds.pair;
-            let kind = &world.bonds.kind;
-            world
-                .bonds
-                .state
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(params.min_chunk)
-                .for_each(|(k, s)| {
-                    let BondKind::Parallel(spec) = kind[k] else {
-                        return;
-                    };
-                    if s.broken {
-                        s.f = [0.0; 2];
-                        s.tq = [0.0; 2];
-                        return;
-                    }
-                    let [a, b] = pair[k];
-                    let (a, b) = (a as usize, b as usize);
-                    let kin = |d: usize| {
-                        let bb = disks.body[d] as usize;
-                        Kin {
-                            x: bodies.pos[bb],
-                            v: bodies.vel[bb],
-                            w: bodies.omega[bb],
-                        }
-                    };
-                    let t = disks.thickness[a].min(disks.thickness[b]);
-                    let u = law::parallel_bond(
-                        &spec,
-                        &mut s.fn_,
-                        &mut s.fs,
-                        &mut s.moment,
-                        disks.pos[a],
-                        disks.radius[a],
-                        &kin(a),
-                        disks.pos[b],
-                        disks.radius[b],
-                        &kin(b),
-                        t,
-                        dt,
-                    );
-                    s.f = u.f;
-                    s.tq = u.tq;
-                    s.broken = u.broke;
-                });
-        }
+        bond_forces(params, world);
         t0 = self.timers.add(Stage::Bonds, t0);
 
         // loads: applied forces + moving wheel loads + ground springs, per body
         if !self.moving_loads.is_empty() || !world.springs.is_empty() {
-            self.loads.clear();
-            self.loads.extend_from_slice(&world.bodies.applied);
-            for ml in &self.moving_loads {
-                ml.apply(world, world.time, &mut self.loads);
-            }
-            for k in 0..world.springs.len() {
-                let (ug, vg) = world.spring_ground(k);
-                let sp = &world.springs;
-                let b = sp.body[k] as usize;
-                let (y, vy) = (world.bodies.pos[b][1], world.bodies.vel[b][1]);
-                let f = -sp.k[k] * (y - sp.y0[k] - ug) - sp.c[k] * (vy - vg);
-                self.loads[b][1] += f;
-                world.springs.force[k] = f;
-                // the walls it stands on take the reaction
-                for i in 0..world.springs.feet[k].len() {
-                    let ft = world.springs.feet[k][i];
-                    world.walls.force[ft.wall as usize][1] -= f * ft.weight;
-                }
-            }
+            self.body_loads(world);
         }
         t0 = self.timers.add(Stage::Loads, t0);
 
@@ -480,7 +246,207 @@ impl DemPipeline {
         Ok(())
     }
 
+    /// Holds every body whose centre has fallen below `y` (`StepParams::freeze_below`).
+    fn freeze_below(&mut self, y: f64, world: &mut DemWorld) {
+        let n_before = self.frozen.len();
+        let b = &mut world.bodies;
+        for k in 0..b.pos.len() {
+            if b.pos[k][1] < y && b.motion[k].fix != [true; 3] {
+                b.motion[k] = crate::world::Motion {
+                    fix: [true; 3],
+                    velocity: [0.0; 2],
+                    omega: 0.0,
+                };
+                b.vel[k] = [0.0; 2];
+                b.omega[k] = 0.0;
+                self.frozen.push(k as u32);
+            }
+        }
+        if self.frozen.len() > n_before {
+            // the per-body "free" flags are refreshed by the rebuild
+            world.dirty = true;
+        }
+    }
+
+    /// Whether the contact lists must be rebuilt: the world changed, or a disk or a wall moved
+    /// more than the skin allows since the last rebuild.
+    fn needs_rebuild(&self, params: &StepParams, world: &DemWorld) -> bool {
+        world.dirty
+            || self.ref_disk.len() != world.disks.len()
+            || self.ref_wall.len() != world.walls.len()
+            || {
+                let mut wmax: f64 = 0.0;
+                for (w, e) in world.walls.ends.iter().enumerate() {
+                    for (p, r) in e.iter().zip(&self.ref_wall[w]) {
+                        wmax = wmax.max(((p[0] - r[0]).powi(2) + (p[1] - r[1]).powi(2)).sqrt());
+                    }
+                }
+                2.0 * self.max_disp > params.skin || self.max_disp + wmax > params.skin
+            }
+    }
+
+    /// Geometry: disk positions were placed at the end of the previous integrate; packs what
+    /// the contact kernels read of each disk and its body into one cache line per disk.
+    fn pack_kinematics(&mut self, params: &StepParams, world: &DemWorld) {
+        let d = &world.disks;
+        let b = &world.bodies;
+        self.kin.resize(d.len(), DiskKin::default());
+        self.kin
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(4 * params.min_chunk)
+            .for_each(|(k, q)| {
+                let bi = d.body[k] as usize;
+                *q = DiskKin {
+                    x: d.pos[k],
+                    r: d.radius[k],
+                    w: b.omega[bi],
+                    bx: b.pos[bi],
+                    v: b.vel[bi],
+                };
+            });
+    }
+
+    /// Contact laws: the forces of every disk-disk contact, summed per body into per-chunk
+    /// accumulators, and of every disk-wall contact.
+    fn contact_laws(&mut self, params: &StepParams, world: &mut DemWorld) {
+        let dt = params.dt;
+        let total = params.coulomb_on_total;
+        let bonds = &world.bonds;
+        let pk = &self.kin;
+        let kin = |d: usize| {
+            let q = &pk[d];
+            Kin {
+                x: q.bx,
+                v: q.v,
+                w: q.w,
+            }
+        };
+        let props = &world.contacts.props;
+        world
+            .contacts
+            .force
+            .resize(world.contacts.disk.len(), [0.0; 4]);
+        let nc = world.contacts.disk.len();
+        let nb = world.bodies.len();
+        let clen = nc.div_ceil(CHUNKS).max(1);
+        self.acc.resize(CHUNKS * nb.max(1), [0.0; 3]);
+        let body = &world.disks.body;
+        let ranges = &self.chunk_range;
+        let keep = params.keep_contact_forces;
+        world
+            .contacts
+            .disk
+            .par_chunks_mut(clen)
+            .zip(world.contacts.force.par_chunks_mut(clen))
+            .zip(self.acc.par_chunks_mut(nb.max(1)))
+            .enumerate()
+            // small lists in one task: the same chunks in the same order, no wake-ups
+            .with_min_len(if nc < 4 * params.min_chunk { CHUNKS } else { 1 })
+            .for_each(|(ci, ((cs, fs), acc))| {
+                let (lo, hi) = ranges[ci];
+                acc[lo..hi].fill([0.0; 3]);
+                for (c, out) in cs.iter_mut().zip(fs.iter_mut()) {
+                    let (i, j) = (c.i as usize, c.j as usize);
+                    let strength = if law::is_bonded(c) {
+                        match bonds.kind[c.bond as usize] {
+                            BondKind::Contact {
+                                normal_strength,
+                                shear_strength,
+                            } => Some((
+                                normal_strength,
+                                shear_strength,
+                                bonds.state[c.bond as usize].rest,
+                            )),
+                            BondKind::Parallel(_) => None,
+                        }
+                    } else {
+                        None
+                    };
+                    let r = law::linear_slip_disks(
+                        c,
+                        &props[c.prop as usize],
+                        pk[i].x,
+                        pk[i].r,
+                        &kin(i),
+                        pk[j].x,
+                        pk[j].r,
+                        &kin(j),
+                        dt,
+                        total,
+                        strength,
+                    );
+                    if keep {
+                        *out = r;
+                    }
+                    if r[0] != 0.0 || r[1] != 0.0 || r[2] != 0.0 || r[3] != 0.0 {
+                        let (bi, bj) = (body[i] as usize, body[j] as usize);
+                        let a = &mut acc[bi];
+                        a[0] -= r[0];
+                        a[1] -= r[1];
+                        a[2] += r[2];
+                        let a = &mut acc[bj];
+                        a[0] += r[0];
+                        a[1] += r[1];
+                        a[2] += r[3];
+                    }
+                }
+            });
+        let walls = &world.walls;
+        world
+            .contacts
+            .wall
+            .par_iter_mut()
+            .with_min_len(params.min_chunk)
+            .for_each(|c| {
+                let d = c.disk as usize;
+                let w = c.wall as usize;
+                law::linear_slip_wall(
+                    c,
+                    walls.ends[w],
+                    walls.end_vel[w],
+                    pk[d].x,
+                    pk[d].r,
+                    &kin(d),
+                    dt,
+                    total,
+                );
+            });
+    }
+
+    /// Loads: applied forces, moving wheel loads and ground springs, per body.
+    fn body_loads(&mut self, world: &mut DemWorld) {
+        self.loads.clear();
+        self.loads.extend_from_slice(&world.bodies.applied);
+        for ml in &self.moving_loads {
+            ml.apply(world, world.time, &mut self.loads);
+        }
+        for k in 0..world.springs.len() {
+            let (ug, vg) = world.spring_ground(k);
+            let sp = &world.springs;
+            let b = sp.body[k] as usize;
+            let (y, vy) = (world.bodies.pos[b][1], world.bodies.vel[b][1]);
+            let f = -sp.k[k] * (y - sp.y0[k] - ug) - sp.c[k] * (vy - vg);
+            self.loads[b][1] += f;
+            world.springs.force[k] = f;
+            // the walls it stands on take the reaction
+            for i in 0..world.springs.feet[k].len() {
+                let ft = world.springs.feet[k][i];
+                world.walls.force[ft.wall as usize][1] -= f * ft.weight;
+            }
+        }
+    }
+
     fn integrate(&mut self, params: &StepParams, world: &mut DemWorld) {
+        self.integrate_bodies(params, world);
+        move_walls(&mut world.walls, params.dt);
+        self.place_disks(params, world);
+    }
+
+    /// Sums each body's forces (contact chunks, walls, bonds, loads, gravity), applies local
+    /// damping and the motion constraints and advances it by one leapfrog step. The per-body
+    /// work is one parallel loop, kept whole so that it stays one pass over the bodies.
+    fn integrate_bodies(&mut self, params: &StepParams, world: &mut DemWorld) {
         let dt = params.dt;
         let g = params.gravity;
         let alpha = params.local_damping;
@@ -581,41 +547,11 @@ impl DemPipeline {
                     *accel = [(v[0] - v_old[0]) * inv_dt, (v[1] - v_old[1]) * inv_dt];
                 },
             );
-        // walls
-        let w = &mut world.walls;
-        for k in 0..w.len() {
-            match w.motion[k] {
-                WallMotion::Fixed | WallMotion::External => {}
-                WallMotion::Velocity(v) => {
-                    w.end_vel[k] = [v, v];
-                    for e in 0..2 {
-                        w.ends[k][e][0] += dt * v[0];
-                        w.ends[k][e][1] += dt * v[1];
-                    }
-                }
-                WallMotion::Servo {
-                    target,
-                    direction,
-                    area,
-                    alpha,
-                    max_speed,
-                } => {
-                    let f = w.force[k];
-                    // compressive stress: the material pushes the wall against `direction`
-                    let sigma = -(f[0] * direction[0] + f[1] * direction[1]) / area;
-                    let nc = w.n_contacts[k].max(1) as f64;
-                    let gain = alpha * area / (w.kn[k] * nc * dt);
-                    let speed = (gain * (target - sigma)).clamp(-max_speed, max_speed);
-                    let v = [speed * direction[0], speed * direction[1]];
-                    w.end_vel[k] = [v, v];
-                    for e in 0..2 {
-                        w.ends[k][e][0] += dt * v[0];
-                        w.ends[k][e][1] += dt * v[1];
-                    }
-                }
-            }
-        }
-        // disk positions follow their bodies; largest displacement since the last rebuild
+    }
+
+    /// Disk positions follow their bodies; records the largest displacement since the last
+    /// rebuild.
+    fn place_disks(&mut self, params: &StepParams, world: &mut DemWorld) {
         let b = &world.bodies;
         self.rot.resize(b.len(), (0.0, 1.0));
         self.rot
@@ -653,259 +589,188 @@ impl DemPipeline {
     /// keeps the shear history of pairs that stay, and rebuilds the per-body gather lists.
     fn rebuild(&mut self, params: &StepParams, world: &mut DemWorld) {
         let skin = params.skin;
-        let d = &world.disks;
-        let n = d.len();
         let mut new_pairs = std::mem::take(&mut self.scratch_pairs);
         new_pairs.clear();
-        let mut grid: Option<CellGrid> = None;
-        if n > 0 {
-            // Cells are sized for the small disks only: a few large disks (the paper's 75 mm
-            // rail disks among 4 mm ballast disks) would otherwise make every cell hold hundreds
-            // of ballast disks and the search quadratic in them. The large disks are searched
-            // against the cells their reach covers, and among themselves directly. The pair set
-            // is the same either way (all pairs closer than skin), so results do not change.
-            let (r_small, big) = split_large(&d.radius);
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in &d.pos {
-                for a in 0..2 {
-                    lo[a] = lo[a].min(p[a]);
-                    hi[a] = hi[a].max(p[a]);
-                }
-            }
-            let mut h = 2.0 * r_small + skin;
-            let mut nx;
-            let mut ny;
-            loop {
-                nx = (((hi[0] - lo[0]) / h) as usize + 1).max(1);
-                ny = (((hi[1] - lo[1]) / h) as usize + 1).max(1);
-                if nx * ny <= 4 * n + 64 {
-                    break;
-                }
-                h *= 2.0;
-            }
-            let g = CellGrid {
-                lo,
-                h,
-                nx,
-                ny,
-                r_small,
-                big,
-            };
-            let cell_of = |p: [f64; 2]| -> usize { g.cell_y(p[1]) * nx + g.cell_x(p[0]) };
-            let is_big = |k: usize| d.radius[k] > r_small;
-            self.cell_start.clear();
-            self.cell_start.resize(nx * ny + 1, 0);
-            for (k, p) in d.pos.iter().enumerate() {
-                if !is_big(k) {
-                    self.cell_start[cell_of(*p) + 1] += 1;
-                }
-            }
-            for c in 0..nx * ny {
-                self.cell_start[c + 1] += self.cell_start[c];
-            }
-            self.cells.clear();
-            self.cells.resize(n - g.big.len(), 0);
-            let mut fill: Vec<u32> = self.cell_start[..nx * ny].to_vec();
-            for (k, p) in d.pos.iter().enumerate() {
-                if !is_big(k) {
-                    let c = cell_of(*p);
-                    self.cells[fill[c] as usize] = k as u32;
-                    fill[c] += 1;
-                }
-            }
-            let blank = |i: u32, j: u32| DiskContact {
-                i,
-                j,
-                bond: NONE,
-                prop: 0,
-                cn: 0.0,
-                cs: 0.0,
-                fs: 0.0,
-            };
-            let candidate =
-                |i: u32, j: u32| d.body[i as usize] != d.body[j as usize] && close(d, i, j, skin);
-            for cy in 0..ny {
-                for cx in 0..nx {
-                    let c = cy * nx + cx;
-                    let a =
-                        &self.cells[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
-                    // half stencil: self, +x, and the three cells of the row above
-                    let neigh: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
-                    for (ia, &i) in a.iter().enumerate() {
-                        for &j in &a[ia + 1..] {
-                            if candidate(i, j) {
-                                new_pairs.push(blank(i.min(j), i.max(j)));
-                            }
-                        }
-                    }
-                    for (ox, oy) in neigh {
-                        let (qx, qy) = (cx as isize + ox, cy as isize + oy);
-                        if qx < 0 || qx >= nx as isize || qy >= ny as isize {
-                            continue;
-                        }
-                        let q = qy as usize * nx + qx as usize;
-                        let bq = &self.cells
-                            [self.cell_start[q] as usize..self.cell_start[q + 1] as usize];
-                        for &i in a {
-                            for &j in bq {
-                                if candidate(i, j) {
-                                    new_pairs.push(blank(i.min(j), i.max(j)));
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            // large disks: against every small disk in the cells within their reach, then
-            // against each other
-            for (bi, &i) in g.big.iter().enumerate() {
-                let p = d.pos[i as usize];
-                let reach = d.radius[i as usize] + r_small + skin;
-                let (x0, x1) = (g.cell_x(p[0] - reach), g.cell_x(p[0] + reach));
-                let (y0, y1) = (g.cell_y(p[1] - reach), g.cell_y(p[1] + reach));
-                for cy in y0..=y1 {
-                    for cx in x0..=x1 {
-                        let c = cy * nx + cx;
-                        for &j in &self.cells
-                            [self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
-                        {
-                            if candidate(i, j) {
-                                new_pairs.push(blank(i.min(j), i.max(j)));
-                            }
-                        }
-                    }
-                }
-                for &j in &g.big[bi + 1..] {
-                    if candidate(i, j) {
-                        new_pairs.push(blank(i.min(j), i.max(j)));
-                    }
-                }
-            }
-            // bonded pairs (contact bonds) stay in the list whatever their distance
-            for (k, p) in world.bonds.pair.iter().enumerate() {
-                if matches!(world.bonds.kind[k], BondKind::Contact { .. })
-                    && !world.bonds.state[k].broken
-                {
-                    new_pairs.push(blank(p[0], p[1]));
-                }
-            }
-            new_pairs.retain(|c| d.body[c.i as usize] != d.body[c.j as usize]);
-            new_pairs.sort_unstable_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
-            new_pairs.dedup_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
-            grid = Some(g);
-        }
-        // contact bond lookup
-        let mut cbonds: Vec<(u64, u32)> = world
-            .bonds
-            .pair
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| {
-                matches!(world.bonds.kind[*k], BondKind::Contact { .. })
-                    && !world.bonds.state[*k].broken
-            })
-            .map(|(k, p)| (((p[0] as u64) << 32) | p[1] as u64, k as u32))
-            .collect();
-        cbonds.sort_unstable();
-        // properties and history merge (both lists sorted by key)
-        // contact properties per material pair: two materials combine like two PFC balls of
-        // stiffness 2k in series, k = 2 k1 k2 / (k1 + k2); friction is the smaller one
-        let mats = &world.materials;
-        let nm = mats.len();
-        let comb = |x: f64, y: f64| {
-            if x + y > 0.0 {
-                2.0 * x * y / (x + y)
-            } else {
-                0.0
-            }
+        let grid = if world.disks.is_empty() {
+            None
+        } else {
+            let g = self.bin_disks(&world.disks, skin);
+            self.disk_pairs(&g, world, skin, &mut new_pairs);
+            Some(g)
         };
-        world.contacts.props.clear();
-        let mut pair_damp: Vec<[f64; 2]> = Vec::with_capacity(nm * nm);
-        for ma in mats {
-            for mb in mats {
-                world.contacts.props.push([
-                    comb(ma.kn, mb.kn),
-                    comb(ma.ks, mb.ks),
-                    ma.friction.min(mb.friction),
-                ]);
-                pair_damp.push([
-                    0.5 * (ma.damping_normal + mb.damping_normal),
-                    0.5 * (ma.damping_shear + mb.damping_shear),
-                ]);
-            }
-        }
-        // pairs with their own properties (the fastener-rail contact)
-        for pp in &world.pair_props {
-            let (a, b) = (pp.a as usize, pp.b as usize);
-            if a < nm && b < nm {
-                for q in [a * nm + b, b * nm + a] {
-                    world.contacts.props[q] = [pp.kn, pp.ks, pp.friction];
-                    pair_damp[q] = pp.damping;
-                }
-            }
-        }
-        let props = &world.contacts.props;
-        let old = &world.contacts.disk;
-        let mut oi = 0;
-        let bodies = &world.bodies;
-        let m_eff_of = |bi: usize, bj: usize| {
-            let inv = |b: usize| {
-                let mo = bodies.motion[b];
-                if mo.fix[0] && mo.fix[1] {
-                    0.0
-                } else {
-                    1.0 / bodies.mass[b]
-                }
-            };
-            let s = inv(bi) + inv(bj);
-            if s > 0.0 {
-                1.0 / s
-            } else {
-                bodies.mass[bi].min(bodies.mass[bj])
-            }
-        };
-        for c in new_pairs.iter_mut() {
-            let key = ((c.i as u64) << 32) | c.j as u64;
-            while oi < old.len() && (((old[oi].i as u64) << 32) | old[oi].j as u64) < key {
-                oi += 1;
-            }
-            if oi < old.len() && old[oi].i == c.i && old[oi].j == c.j {
-                *c = old[oi];
-                if c.bond & BROKEN_BIT != 0 {
-                    c.bond = NONE;
-                }
-                continue;
-            }
-            let (i, j) = (c.i as usize, c.j as usize);
-            let (ma, mb) = (&mats[d.material[i] as usize], &mats[d.material[j] as usize]);
-            c.prop = d.material[i] as u32 * nm as u32 + d.material[j] as u32;
-            let [kn, ks, _] = props[c.prop as usize];
-            let me = m_eff_of(d.body[i] as usize, d.body[j] as usize);
-            let gamma = ma.gamma_n.max(mb.gamma_n);
-            let [zn, zs] = pair_damp[c.prop as usize];
-            c.cn = law::dashpot(me, kn, zn, gamma);
-            c.cs = if gamma > 0.0 {
-                0.0
-            } else {
-                law::dashpot(me, ks, zs, 0.0)
-            };
-            if let Ok(p) = cbonds.binary_search_by_key(&key, |x| x.0) {
-                c.bond = cbonds[p].1;
-            }
-        }
+        merge_disk_contacts(world, &mut new_pairs);
         self.scratch_pairs = std::mem::replace(&mut world.contacts.disk, new_pairs);
         world.contacts.force.clear();
         world
             .contacts
             .force
             .resize(world.contacts.disk.len(), [0.0; 4]);
-        // walls: each segment against the disks in the cells its reach covers (the small
-        // disks) and against every large disk; the same set as every disk against every
-        // segment (measured on the paper track: 81,308 disks x 86 walls took most of a 50 ms
-        // rebuild), sorted by (disk, wall) as that loop made it
+        self.wall_contacts(grid.as_ref(), world, skin);
+        self.gather_per_body(world);
+    }
+
+    /// Bins the small disks into a cell grid (counting sort by cell). Cells are sized for the
+    /// small disks only: a few large disks (the paper's 75 mm rail disks among 4 mm ballast
+    /// disks) would otherwise make every cell hold hundreds of ballast disks and the search
+    /// quadratic in them. The large disks are searched against the cells their reach covers,
+    /// and among themselves directly. The pair set is the same either way (all pairs closer
+    /// than skin), so results do not change.
+    fn bin_disks(&mut self, d: &crate::world::Disks, skin: f64) -> CellGrid {
+        let n = d.len();
+        let (r_small, big) = split_large(&d.radius);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &d.pos {
+            for a in 0..2 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let mut h = 2.0 * r_small + skin;
+        let mut nx;
+        let mut ny;
+        loop {
+            nx = (((hi[0] - lo[0]) / h) as usize + 1).max(1);
+            ny = (((hi[1] - lo[1]) / h) as usize + 1).max(1);
+            if nx * ny <= 4 * n + 64 {
+                break;
+            }
+            h *= 2.0;
+        }
+        let g = CellGrid {
+            lo,
+            h,
+            nx,
+            ny,
+            r_small,
+            big,
+        };
+        let cell_of = |p: [f64; 2]| -> usize { g.cell_y(p[1]) * nx + g.cell_x(p[0]) };
+        let is_big = |k: usize| d.radius[k] > r_small;
+        self.cell_start.clear();
+        self.cell_start.resize(nx * ny + 1, 0);
+        for (k, p) in d.pos.iter().enumerate() {
+            if !is_big(k) {
+                self.cell_start[cell_of(*p) + 1] += 1;
+            }
+        }
+        for c in 0..nx * ny {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.cells.clear();
+        self.cells.resize(n - g.big.len(), 0);
+        let mut fill: Vec<u32> = self.cell_start[..nx * ny].to_vec();
+        for (k, p) in d.pos.iter().enumerate() {
+            if !is_big(k) {
+                let c = cell_of(*p);
+                self.cells[fill[c] as usize] = k as u32;
+                fill[c] += 1;
+            }
+        }
+        g
+    }
+
+    /// Every pair of disks of different bodies closer than `skin` (the cell grid's half stencil,
+    /// then the large disks), plus the contact-bonded pairs whatever their distance; sorted by
+    /// (i, j) without duplicates.
+    fn disk_pairs(
+        &self,
+        g: &CellGrid,
+        world: &DemWorld,
+        skin: f64,
+        new_pairs: &mut Vec<DiskContact>,
+    ) {
+        let d = &world.disks;
+        let (nx, ny, r_small) = (g.nx, g.ny, g.r_small);
+        let blank = |i: u32, j: u32| DiskContact {
+            i,
+            j,
+            bond: NONE,
+            prop: 0,
+            cn: 0.0,
+            cs: 0.0,
+            fs: 0.0,
+        };
+        let candidate =
+            |i: u32, j: u32| d.body[i as usize] != d.body[j as usize] && close(d, i, j, skin);
+        for cy in 0..ny {
+            for cx in 0..nx {
+                let c = cy * nx + cx;
+                let a = &self.cells[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+                // half stencil: self, +x, and the three cells of the row above
+                let neigh: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
+                for (ia, &i) in a.iter().enumerate() {
+                    for &j in &a[ia + 1..] {
+                        if candidate(i, j) {
+                            new_pairs.push(blank(i.min(j), i.max(j)));
+                        }
+                    }
+                }
+                for (ox, oy) in neigh {
+                    let (qx, qy) = (cx as isize + ox, cy as isize + oy);
+                    if qx < 0 || qx >= nx as isize || qy >= ny as isize {
+                        continue;
+                    }
+                    let q = qy as usize * nx + qx as usize;
+                    let bq =
+                        &self.cells[self.cell_start[q] as usize..self.cell_start[q + 1] as usize];
+                    for &i in a {
+                        for &j in bq {
+                            if candidate(i, j) {
+                                new_pairs.push(blank(i.min(j), i.max(j)));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // large disks: against every small disk in the cells within their reach, then
+        // against each other
+        for (bi, &i) in g.big.iter().enumerate() {
+            let p = d.pos[i as usize];
+            let reach = d.radius[i as usize] + r_small + skin;
+            let (x0, x1) = (g.cell_x(p[0] - reach), g.cell_x(p[0] + reach));
+            let (y0, y1) = (g.cell_y(p[1] - reach), g.cell_y(p[1] + reach));
+            for cy in y0..=y1 {
+                for cx in x0..=x1 {
+                    let c = cy * nx + cx;
+                    for &j in
+                        &self.cells[self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
+                    {
+                        if candidate(i, j) {
+                            new_pairs.push(blank(i.min(j), i.max(j)));
+                        }
+                    }
+                }
+            }
+            for &j in &g.big[bi + 1..] {
+                if candidate(i, j) {
+                    new_pairs.push(blank(i.min(j), i.max(j)));
+                }
+            }
+        }
+        // bonded pairs (contact bonds) stay in the list whatever their distance
+        for (k, p) in world.bonds.pair.iter().enumerate() {
+            if matches!(world.bonds.kind[k], BondKind::Contact { .. })
+                && !world.bonds.state[k].broken
+            {
+                new_pairs.push(blank(p[0], p[1]));
+            }
+        }
+        new_pairs.retain(|c| d.body[c.i as usize] != d.body[c.j as usize]);
+        new_pairs.sort_unstable_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
+        new_pairs.dedup_by_key(|c| ((c.i as u64) << 32) | c.j as u64);
+    }
+
+    /// Wall contacts: each segment against the disks in the cells its reach covers (the small
+    /// disks) and against every large disk; the same set as every disk against every segment
+    /// (measured on the paper track: 81,308 disks x 86 walls took most of a 50 ms rebuild),
+    /// sorted by (disk, wall) as that loop made it. Shear forces carry over from the old list.
+    fn wall_contacts(&self, grid: Option<&CellGrid>, world: &mut DemWorld, skin: f64) {
+        let d = &world.disks;
+        let bodies = &world.bodies;
         let w = &world.walls;
         let mut cand: Vec<(u32, u32)> = Vec::new();
-        if let Some(g) = &grid {
+        if let Some(g) = grid {
             for s in 0..w.len() {
                 let [a, b] = w.ends[s];
                 let reach = g.r_small + skin;
@@ -974,7 +839,13 @@ impl DemPipeline {
             }
         }
         world.contacts.wall = new_w;
-        // gather lists per body
+    }
+
+    /// The per-body gather lists (contact chunks' body ranges, wall contacts, bond ends), the
+    /// free flags, inverse masses and the reference positions of the next rebuild test.
+    fn gather_per_body(&mut self, world: &mut DemWorld) {
+        let d = &world.disks;
+        let w = &world.walls;
         let nb = world.bodies.len();
         let body_of = |disk: u32| d.body[disk as usize] as usize;
         let nc = world.contacts.disk.len();
@@ -1040,6 +911,235 @@ impl DemPipeline {
     pub fn invalidate(&mut self) {
         self.ref_disk.clear();
     }
+}
+
+/// Merges the new disk pairs with the old contact list (both sorted by (i, j)): a pair in
+/// contact already keeps its state; a new one gets its material pair's properties, dashpots
+/// for its effective mass, and its contact bond.
+fn merge_disk_contacts(world: &mut DemWorld, new_pairs: &mut [DiskContact]) {
+    let pair_damp = contact_props(world);
+    let d = &world.disks;
+    let mats = &world.materials;
+    let nm = mats.len();
+    let mut cbonds: Vec<(u64, u32)> = world
+        .bonds
+        .pair
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| {
+            matches!(world.bonds.kind[*k], BondKind::Contact { .. })
+                && !world.bonds.state[*k].broken
+        })
+        .map(|(k, p)| (((p[0] as u64) << 32) | p[1] as u64, k as u32))
+        .collect();
+    cbonds.sort_unstable();
+    let props = &world.contacts.props;
+    let old = &world.contacts.disk;
+    let mut oi = 0;
+    let bodies = &world.bodies;
+    let m_eff_of = |bi: usize, bj: usize| {
+        let inv = |b: usize| {
+            let mo = bodies.motion[b];
+            if mo.fix[0] && mo.fix[1] {
+                0.0
+            } else {
+                1.0 / bodies.mass[b]
+            }
+        };
+        let s = inv(bi) + inv(bj);
+        if s > 0.0 {
+            1.0 / s
+        } else {
+            bodies.mass[bi].min(bodies.mass[bj])
+        }
+    };
+    for c in new_pairs.iter_mut() {
+        let key = ((c.i as u64) << 32) | c.j as u64;
+        while oi < old.len() && (((old[oi].i as u64) << 32) | old[oi].j as u64) < key {
+            oi += 1;
+        }
+        if oi < old.len() && old[oi].i == c.i && old[oi].j == c.j {
+            *c = old[oi];
+            if c.bond & BROKEN_BIT != 0 {
+                c.bond = NONE;
+            }
+            continue;
+        }
+        let (i, j) = (c.i as usize, c.j as usize);
+        let (ma, mb) = (&mats[d.material[i] as usize], &mats[d.material[j] as usize]);
+        c.prop = d.material[i] as u32 * nm as u32 + d.material[j] as u32;
+        let [kn, ks, _] = props[c.prop as usize];
+        let me = m_eff_of(d.body[i] as usize, d.body[j] as usize);
+        let gamma = ma.gamma_n.max(mb.gamma_n);
+        let [zn, zs] = pair_damp[c.prop as usize];
+        c.cn = law::dashpot(me, kn, zn, gamma);
+        c.cs = if gamma > 0.0 {
+            0.0
+        } else {
+            law::dashpot(me, ks, zs, 0.0)
+        };
+        if let Ok(p) = cbonds.binary_search_by_key(&key, |x| x.0) {
+            c.bond = cbonds[p].1;
+        }
+    }
+}
+
+/// The contact properties [kn, ks, friction] and damping ratios of every material pair: two
+/// materials combine like two PFC balls of stiffness 2k in series, k = 2 k1 k2 / (k1 + k2);
+/// friction is the smaller one; pairs with their own properties (the fastener-rail contact)
+/// override. Sets `world.contacts.props` and returns the damping ratios.
+fn contact_props(world: &mut DemWorld) -> Vec<[f64; 2]> {
+    let mats = &world.materials;
+    let nm = mats.len();
+    let comb = |x: f64, y: f64| {
+        if x + y > 0.0 {
+            2.0 * x * y / (x + y)
+        } else {
+            0.0
+        }
+    };
+    world.contacts.props.clear();
+    let mut pair_damp: Vec<[f64; 2]> = Vec::with_capacity(nm * nm);
+    for ma in mats {
+        for mb in mats {
+            world.contacts.props.push([
+                comb(ma.kn, mb.kn),
+                comb(ma.ks, mb.ks),
+                ma.friction.min(mb.friction),
+            ]);
+            pair_damp.push([
+                0.5 * (ma.damping_normal + mb.damping_normal),
+                0.5 * (ma.damping_shear + mb.damping_shear),
+            ]);
+        }
+    }
+    // pairs with their own properties (the fastener-rail contact)
+    for pp in &world.pair_props {
+        let (a, b) = (pp.a as usize, pp.b as usize);
+        if a < nm && b < nm {
+            for q in [a * nm + b, b * nm + a] {
+                world.contacts.props[q] = [pp.kn, pp.ks, pp.friction];
+                pair_damp[q] = pp.damping;
+            }
+        }
+    }
+    pair_damp
+}
+
+/// Moves the velocity-driven and servo-controlled walls by one step.
+fn move_walls(w: &mut crate::world::Walls, dt: f64) {
+    for k in 0..w.len() {
+        match w.motion[k] {
+            WallMotion::Fixed | WallMotion::External => {}
+            WallMotion::Velocity(v) => {
+                w.end_vel[k] = [v, v];
+                for e in 0..2 {
+                    w.ends[k][e][0] += dt * v[0];
+                    w.ends[k][e][1] += dt * v[1];
+                }
+            }
+            WallMotion::Servo {
+                target,
+                direction,
+                area,
+                alpha,
+                max_speed,
+            } => {
+                let f = w.force[k];
+                // compressive stress: the material pushes the wall against `direction`
+                let sigma = -(f[0] * direction[0] + f[1] * direction[1]) / area;
+                let nc = w.n_contacts[k].max(1) as f64;
+                let gain = alpha * area / (w.kn[k] * nc * dt);
+                let speed = (gain * (target - sigma)).clamp(-max_speed, max_speed);
+                let v = [speed * direction[0], speed * direction[1]];
+                w.end_vel[k] = [v, v];
+                for e in 0..2 {
+                    w.ends[k][e][0] += dt * v[0];
+                    w.ends[k][e][1] += dt * v[1];
+                }
+            }
+        }
+    }
+}
+
+/// Marks the bonds whose contact broke in this step's laws as broken and unbonds the contact.
+fn release_broken_bonds(world: &mut DemWorld) {
+    for c in world.contacts.disk.iter_mut() {
+        if c.bond != NONE && c.bond & BROKEN_BIT != 0 {
+            let b = (c.bond & !BROKEN_BIT) as usize;
+            world.bonds.state[b].broken = true;
+            c.bond = NONE;
+        }
+    }
+}
+
+/// Wall resultants, summed serially in list order.
+fn wall_resultants(world: &mut DemWorld) {
+    for w in 0..world.walls.len() {
+        world.walls.force[w] = [0.0; 2];
+        world.walls.n_contacts[w] = 0;
+    }
+    for c in &world.contacts.wall {
+        if c.f != [0.0; 2] {
+            let w = c.wall as usize;
+            world.walls.force[w][0] -= c.f[0];
+            world.walls.force[w][1] -= c.f[1];
+            world.walls.n_contacts[w] += 1;
+        }
+    }
+}
+
+/// Parallel bond forces and moments.
+fn bond_forces(params: &StepParams, world: &mut DemWorld) {
+    let dt = params.dt;
+    let disks = &world.disks;
+    let bodies = &world.bodies;
+    let pair = &world.bonds.pair;
+    let kind = &world.bonds.kind;
+    world
+        .bonds
+        .state
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(params.min_chunk)
+        .for_each(|(k, s)| {
+            let BondKind::Parallel(spec) = kind[k] else {
+                return;
+            };
+            if s.broken {
+                s.f = [0.0; 2];
+                s.tq = [0.0; 2];
+                return;
+            }
+            let [a, b] = pair[k];
+            let (a, b) = (a as usize, b as usize);
+            let kin = |d: usize| {
+                let bb = disks.body[d] as usize;
+                Kin {
+                    x: bodies.pos[bb],
+                    v: bodies.vel[bb],
+                    w: bodies.omega[bb],
+                }
+            };
+            let t = disks.thickness[a].min(disks.thickness[b]);
+            let u = law::parallel_bond(
+                &spec,
+                &mut s.fn_,
+                &mut s.fs,
+                &mut s.moment,
+                disks.pos[a],
+                disks.radius[a],
+                &kin(a),
+                disks.pos[b],
+                disks.radius[b],
+                &kin(b),
+                t,
+                dt,
+            );
+            s.f = u.f;
+            s.tq = u.tq;
+            s.broken = u.broke;
+        });
 }
 
 /// The cell grid of a rebuild (small disks in `cells`, the large ones listed apart).

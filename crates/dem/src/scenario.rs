@@ -485,9 +485,71 @@ fn motion_of(path: &str, s: &str) -> Result<Motion, DemError> {
     }
 }
 
+/// The index of the material `name` among `names`; the error names the key `path`.
+fn material_index(names: &[String], path: &str, name: &str) -> Result<u16, DemError> {
+    names
+        .iter()
+        .position(|n| n == name)
+        .map(|p| p as u16)
+        .ok_or_else(|| {
+            DemError::Scenario(format!(
+                "{path} = \"{name}\": no material of that name (known: {names:?})"
+            ))
+        })
+}
+
 impl Scenario {
     /// Validates and builds the model.
     pub fn build(&self) -> Result<Model, DemError> {
+        let r = &self.run;
+        self.check_run()?;
+        let mut w = DemWorld::new();
+        let names = self.add_materials(&mut w)?;
+        let fastener_mats = self.fastener_materials(&mut w)?;
+        let walls = self.add_walls(&mut w)?;
+        self.add_lattices(&mut w, &names)?;
+        let (clumps, fastener_disk) = self.add_clumps(&mut w, &names, &fastener_mats)?;
+        self.add_clusters(&mut w, &names)?;
+        let (rail_ids, rail_bonds) = self.add_rail(&mut w)?;
+        let fasteners = self.bond_fasteners(&mut w, &fastener_disk, &fastener_mats, &rail_ids)?;
+        self.add_springs(&mut w, &rail_ids)?;
+        self.apply_point_loads(&mut w, &clumps, &rail_ids)?;
+        let moving = self.moving_loads(&w, &rail_ids)?;
+        let circles = self.circles()?;
+        if w.disks.is_empty() {
+            return Err(DemError::Scenario("the scenario has no disks".into()));
+        }
+        let sensors = self.resolve_sensors(&w, &clumps, &rail_ids)?;
+        non_negative("run.history_every", r.history_every as f64)?;
+        let params = StepParams {
+            dt: r.dt,
+            gravity: r.gravity,
+            local_damping: r.local_damping,
+            skin: r.skin,
+            freeze_below: r.freeze_below,
+            ..StepParams::default()
+        };
+        crate::check_dt(&w, r.dt, r.skin)?;
+        let relevel = self.relevel_of(&fasteners)?;
+        Ok(Model {
+            world: w,
+            params,
+            moving_loads: moving,
+            walls,
+            clumps,
+            rail: rail_ids,
+            circles,
+            sensors,
+            fastener_kn: self.fasteners.iter().map(|f| f.kn).collect(),
+            fasteners,
+            rail_bonds,
+            record_moments: self.rail.as_ref().is_some_and(|r| r.record_moments),
+            relevel,
+        })
+    }
+
+    /// `[run]`: the step, the duration, the damping, the skin and gravity.
+    fn check_run(&self) -> Result<(), DemError> {
         let r = &self.run;
         positive("run.dt", r.dt)?;
         positive("run.duration", r.duration)?;
@@ -496,7 +558,12 @@ impl Scenario {
         if !(r.gravity[0].is_finite() && r.gravity[1].is_finite()) {
             return Err(DemError::Scenario("run.gravity must be finite".into()));
         }
-        let mut w = DemWorld::new();
+        Ok(())
+    }
+
+    /// `[[materials]]`, validated and added in order; returns their names (material k is
+    /// index k).
+    fn add_materials(&self, w: &mut DemWorld) -> Result<Vec<String>, DemError> {
         let mut names = Vec::new();
         for (k, m) in self.materials.iter().enumerate() {
             let mat = Material {
@@ -512,18 +579,11 @@ impl Scenario {
             w.add_material(mat)?;
             names.push(m.name.clone());
         }
-        let fastener_mats = self.fastener_materials(&mut w)?;
-        let mat_of = |path: &str, name: &str| -> Result<u16, DemError> {
-            names
-                .iter()
-                .position(|n| n == name)
-                .map(|p| p as u16)
-                .ok_or_else(|| {
-                    DemError::Scenario(format!(
-                        "{path} = \"{name}\": no material of that name (known: {names:?})"
-                    ))
-                })
-        };
+        Ok(names)
+    }
+
+    /// `[[walls]]` with their motions; returns (name, wall index).
+    fn add_walls(&self, w: &mut DemWorld) -> Result<Vec<(String, usize)>, DemError> {
         let mut walls = Vec::new();
         for (k, s) in self.walls.iter().enumerate() {
             let p = format!("walls[{k}]");
@@ -572,9 +632,14 @@ impl Scenario {
                 .map_err(|e| rename(e, "walls[", &format!("walls[{k}] ({})", s.name)))?;
             walls.push((s.name.clone(), id.0 as usize));
         }
+        Ok(walls)
+    }
+
+    /// `[[lattices]]`: seeded grids of free disks.
+    fn add_lattices(&self, w: &mut DemWorld, names: &[String]) -> Result<(), DemError> {
         for (k, l) in self.lattices.iter().enumerate() {
             let p = format!("lattices[{k}]");
-            let m = mat_of(&format!("{p}.material"), &l.material)?;
+            let m = material_index(names, &format!("{p}.material"), &l.material)?;
             positive(&format!("{p}.thickness"), l.thickness)?;
             positive(&format!("{p}.radius_min"), l.radius_min)?;
             in_range(
@@ -606,11 +671,23 @@ impl Scenario {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// `[[clumps]]` (listed disks or the sleeper preset), each with the fastener disks that
+    /// sit on it; returns (name, body) and, per fastener, its disk.
+    #[allow(clippy::type_complexity)]
+    fn add_clumps(
+        &self,
+        w: &mut DemWorld,
+        names: &[String],
+        fastener_mats: &[u16],
+    ) -> Result<(Vec<(String, usize)>, Vec<u32>), DemError> {
         let mut clumps = Vec::new();
         let mut fastener_disk = vec![NONE; self.fasteners.len()];
         for (k, c) in self.clumps.iter().enumerate() {
             let p = format!("clumps[{k}]");
-            let m = mat_of(&format!("{p}.material"), &c.material)?;
+            let m = material_index(names, &format!("{p}.material"), &c.material)?;
             let disks: Vec<([f64; 2], f64)> = match c.preset.as_deref() {
                 Some("sleeper") => stacked_rows(c.position[0], c.position[1]),
                 Some(other) => {
@@ -661,9 +738,14 @@ impl Scenario {
             };
             clumps.push((c.name.clone(), b.0 as usize));
         }
+        Ok((clumps, fastener_disk))
+    }
+
+    /// `[[clusters]]`: bonded disk clusters.
+    fn add_clusters(&self, w: &mut DemWorld, names: &[String]) -> Result<(), DemError> {
         for (k, c) in self.clusters.iter().enumerate() {
             let p = format!("clusters[{k}]");
-            let m = mat_of(&format!("{p}.material"), &c.material)?;
+            let m = material_index(names, &format!("{p}.material"), &c.material)?;
             positive(&format!("{p}.thickness"), c.thickness)?;
             positive(&format!("{p}.normal_strength"), c.normal_strength)?;
             positive(&format!("{p}.shear_strength"), c.shear_strength)?;
@@ -676,6 +758,12 @@ impl Scenario {
             let disks: Vec<_> = c.disks.iter().map(|d| ([d[0], d[1]], d[2])).collect();
             w.add_cluster(&disks, m, c.thickness, c.normal_strength, c.shear_strength)?;
         }
+        Ok(())
+    }
+
+    /// `[rail]`: the bonded rail disks at height `y`, some pinned; returns the rail disks and
+    /// the bonds between them.
+    fn add_rail(&self, w: &mut DemWorld) -> Result<(Vec<u32>, Vec<usize>), DemError> {
         let mut rail_ids = Vec::new();
         let mut rail_bonds = Vec::new();
         if let Some(rs) = &self.rail {
@@ -687,7 +775,7 @@ impl Scenario {
                 });
             }
             let nb0 = w.bonds.len();
-            rail_ids = rail(&mut w, rs.n, rs.x0)?;
+            rail_ids = rail(w, rs.n, rs.x0)?;
             rail_bonds = (nb0..w.bonds.len()).collect();
             for &d in &rail_ids {
                 let b = w.disks.body[d as usize] as usize;
@@ -706,7 +794,11 @@ impl Scenario {
                 w.bodies.motion[b] = Motion::pinned();
             }
         }
-        let fasteners = self.bond_fasteners(&mut w, &fastener_disk, &fastener_mats, &rail_ids)?;
+        Ok((rail_ids, rail_bonds))
+    }
+
+    /// `[[springs]]`: ground springs under rail disks.
+    fn add_springs(&self, w: &mut DemWorld, rail_ids: &[u32]) -> Result<(), DemError> {
         for (k, sp) in self.springs.iter().enumerate() {
             let p = format!("springs[{k}]");
             let disk = *rail_ids.get(sp.rail_disk).ok_or_else(|| {
@@ -727,6 +819,16 @@ impl Scenario {
                 ))
             })?;
         }
+        Ok(())
+    }
+
+    /// `[[point_loads]]` on a clump or a rail disk.
+    fn apply_point_loads(
+        &self,
+        w: &mut DemWorld,
+        clumps: &[(String, usize)],
+        rail_ids: &[u32],
+    ) -> Result<(), DemError> {
         for (k, pl) in self.point_loads.iter().enumerate() {
             let p = format!("point_loads[{k}]");
             let b = match (&pl.clump, pl.rail_disk) {
@@ -753,13 +855,18 @@ impl Scenario {
             };
             w.bodies.applied[b] = pl.force;
         }
+        Ok(())
+    }
+
+    /// `[moving_load]`: wheels travelling along the rail.
+    fn moving_loads(&self, w: &DemWorld, rail_ids: &[u32]) -> Result<Vec<MovingLoad>, DemError> {
         let mut moving = Vec::new();
         if let Some(ml) = &self.moving_load {
             if rail_ids.is_empty() {
                 return Err(DemError::Scenario("moving_load needs a [rail]".into()));
             }
             let m = MovingLoad {
-                rail: rail_ids.clone(),
+                rail: rail_ids.to_vec(),
                 x0: ml.x0,
                 speed: ml.speed,
                 wheels: ml
@@ -772,9 +879,14 @@ impl Scenario {
                     })
                     .collect(),
             };
-            m.validate(&w, "moving_load")?;
+            m.validate(w, "moving_load")?;
             moving.push(m);
         }
+        Ok(moving)
+    }
+
+    /// `[[circles]]`: measurement circles by name.
+    fn circles(&self) -> Result<Vec<(String, Circle)>, DemError> {
         let mut circles = Vec::new();
         for (k, c) in self.circles.iter().enumerate() {
             positive(&format!("circles[{k}].radius"), c.radius)?;
@@ -788,36 +900,7 @@ impl Scenario {
                 },
             ));
         }
-        if w.disks.is_empty() {
-            return Err(DemError::Scenario("the scenario has no disks".into()));
-        }
-        let sensors = self.resolve_sensors(&w, &clumps, &rail_ids)?;
-        non_negative("run.history_every", r.history_every as f64)?;
-        let params = StepParams {
-            dt: r.dt,
-            gravity: r.gravity,
-            local_damping: r.local_damping,
-            skin: r.skin,
-            freeze_below: r.freeze_below,
-            ..StepParams::default()
-        };
-        crate::check_dt(&w, r.dt, r.skin)?;
-        let relevel = self.relevel_of(&fasteners)?;
-        Ok(Model {
-            world: w,
-            params,
-            moving_loads: moving,
-            walls,
-            clumps,
-            rail: rail_ids,
-            circles,
-            sensors,
-            fastener_kn: self.fasteners.iter().map(|f| f.kn).collect(),
-            fasteners,
-            rail_bonds,
-            record_moments: self.rail.as_ref().is_some_and(|r| r.record_moments),
-            relevel,
-        })
+        Ok(circles)
     }
 
     /// The checked `[relevel]` over the built fasteners.
