@@ -99,6 +99,55 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
     let mut m = c.model();
     let probes = c.probes(&m.grid)?;
     let lines = c.lines(&m.grid)?;
+    let geostatic = geostatic_wanted(c)?;
+    m.fix = fixities(c, &m, false);
+    if let Some(dt) = s.solver.dt {
+        early_dt_check(c, &mut m, dt)?;
+    }
+    let (static_steps, e0) = if geostatic {
+        geostatic_stage(c, &mut m, log)?
+    } else {
+        (0, Vec::new())
+    };
+    m.reset_motion();
+    // The geostatic stage is an initial state (FLAC computes it in small strain before the
+    // dynamic stage goes large): the grid goes back to its reference coordinates with the
+    // stresses kept. In large strain it had moved with the self-weight settlement (13 mm at the
+    // surface of the paper's 10 m block), so a coupled DEM bed built on y = 0 started 13 mm
+    // above the interface and fell (run P1, docs/validation.md).
+    m.x.copy_from_slice(&m.grid.x0);
+    dynamic_boundaries(c, &mut m)?;
+    add_loads(c, &mut m)?;
+    let dt_limit = m.stable_dt();
+    let dt = match s.solver.dt {
+        Some(dt) => {
+            if dt > dt_limit {
+                return Err(FdmError::Scenario {
+                    path: "solver.dt".into(),
+                    msg: format!("{dt:.4e} s is above the stable limit {dt_limit:.4e} s"),
+                });
+            }
+            dt
+        }
+        None => s.solver.safety * dt_limit,
+    };
+    m.check_dt(dt)?;
+    m.timers = Default::default();
+    Ok(Prepared {
+        model: m,
+        dt,
+        dt_limit,
+        probes,
+        lines,
+        static_steps,
+        e0,
+    })
+}
+
+/// Whether the run has a geostatic stage (`geostatic.enabled`, by default when gravity is on),
+/// and that the modulus laws and surcharges, which belong to that stage, have one.
+fn geostatic_wanted(c: &Checked) -> Result<bool, FdmError> {
+    let s = &c.scenario;
     let gravity_on = s.gravity.g[0] != 0.0 || s.gravity.g[1] != 0.0;
     let geostatic = s.geostatic.enabled.unwrap_or(gravity_on);
     let has_law = c.materials.iter().any(|m| m.modulus_law.is_some());
@@ -114,84 +163,94 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             msg: "a surcharge is a load of the geostatic stage, which is off (geostatic.enabled = false or no gravity)".into(),
         });
     }
-    m.fix = fixities(c, &m, false);
-    if let Some(dt) = s.solver.dt {
-        // early check with the initial moduli (the final one, after the modulus law, boundaries
-        // and damping are in place, is below), so a hopeless step fails before the static stage
-        let saved = m.damping;
-        if s.damping.ratio > 0.0 {
-            m.damping = Damping::rayleigh(s.damping.ratio, s.damping.frequency.unwrap_or(1.0));
-        }
-        let early = m.stable_dt();
-        m.damping = saved;
-        if dt > early {
+    Ok(geostatic)
+}
+
+/// Fails a step that is above the stable limit of the initial moduli (the final check, after
+/// the modulus law, boundaries and damping are in place, is in [`prepare`]), so a hopeless step
+/// fails before the static stage.
+fn early_dt_check(c: &Checked, m: &mut Model, dt: f64) -> Result<(), FdmError> {
+    let s = &c.scenario;
+    let saved = m.damping;
+    if s.damping.ratio > 0.0 {
+        m.damping = Damping::rayleigh(s.damping.ratio, s.damping.frequency.unwrap_or(1.0));
+    }
+    let early = m.stable_dt();
+    m.damping = saved;
+    if dt > early {
+        return Err(FdmError::Scenario {
+            path: "solver.dt".into(),
+            msg: format!("{dt:.4e} s is above the stable limit {early:.4e} s"),
+        });
+    }
+    Ok(())
+}
+
+/// The geostatic stage: settles the model under gravity (and the surcharges) with local damping,
+/// then applies the modulus laws; returns the steps it took and each law's E0 (Pa).
+fn geostatic_stage(
+    c: &Checked,
+    m: &mut Model,
+    log: &mut dyn FnMut(&str),
+) -> Result<(u64, Vec<(String, f64)>), FdmError> {
+    let s = &c.scenario;
+    let mut e0 = Vec::new();
+    let dt = m.static_dt(s.geostatic.local_damping);
+    log(&format!(
+        "geostatic stage: {} zones, dt {dt:.3e} s, local damping {}, ratio {:e}",
+        m.grid.n_zones(),
+        s.geostatic.local_damping,
+        s.geostatic.ratio
+    ));
+    // the surcharge (the weight a coupled DEM bed will put on the surface) is a load of the
+    // geostatic stage only: the coupled side's contact forces take its place
+    let n_loads = m.loads.len();
+    for (i, sc) in s.geostatic.surcharge.iter().enumerate() {
+        let n = m.add_traction("top", sc.range, [0.0, -sc.pressure], TimeFn::Constant)?;
+        if n == 0 {
             return Err(FdmError::Scenario {
-                path: "solver.dt".into(),
-                msg: format!("{dt:.4e} s is above the stable limit {early:.4e} s"),
+                path: format!("geostatic.surcharge[{i}].range"),
+                msg: format!("{:?} covers no part of the top boundary", sc.range),
             });
         }
-    }
-    let mut static_steps = 0;
-    let mut e0 = Vec::new();
-    if geostatic {
-        let dt = m.static_dt(s.geostatic.local_damping);
         log(&format!(
-            "geostatic stage: {} zones, dt {dt:.3e} s, local damping {}, ratio {:e}",
-            m.grid.n_zones(),
-            s.geostatic.local_damping,
-            s.geostatic.ratio
+            "geostatic stage: surcharge {:.4e} Pa on x = {:?} (removed when the stage ends)",
+            sc.pressure, sc.range
         ));
-        // the surcharge (the weight a coupled DEM bed will put on the surface) is a load of the
-        // geostatic stage only: the coupled side's contact forces take its place
-        let n_loads = m.loads.len();
-        for (i, sc) in s.geostatic.surcharge.iter().enumerate() {
-            let n = m.add_traction("top", sc.range, [0.0, -sc.pressure], TimeFn::Constant)?;
-            if n == 0 {
-                return Err(FdmError::Scenario {
-                    path: format!("geostatic.surcharge[{i}].range"),
-                    msg: format!("{:?} covers no part of the top boundary", sc.range),
-                });
-            }
-            log(&format!(
-                "geostatic stage: surcharge {:.4e} Pa on x = {:?} (removed when the stage ends)",
-                sc.pressure, sc.range
-            ));
-        }
-        let t = Instant::now();
-        static_steps = m.solve_static(
-            dt,
-            s.geostatic.local_damping,
-            s.geostatic.ratio,
-            s.geostatic.max_steps,
-        )?;
-        log(&format!(
-            "geostatic stage: equilibrium after {static_steps} steps ({:.1} s), ratio {:.2e}",
-            t.elapsed().as_secs_f64(),
-            m.unbalanced_ratio()
-        ));
-        m.loads.truncate(n_loads);
-        let g = (s.gravity.g[0].powi(2) + s.gravity.g[1].powi(2)).sqrt();
-        let laws = m.apply_modulus_laws(|mi| {
-            let li = c.layers.iter().position(|l| l.material == mi).unwrap_or(0);
-            geostatic_p_top(&c.layers, &c.materials, li, g)
-        });
-        for (mi, v) in laws {
-            log(&format!(
-                "modulus law of {}: E0 = {v:.4e} Pa (E = e_top at the layer top)",
-                c.materials[mi].name
-            ));
-            e0.push((c.materials[mi].name.clone(), v));
-        }
     }
-    m.reset_motion();
-    // The geostatic stage is an initial state (FLAC computes it in small strain before the
-    // dynamic stage goes large): the grid goes back to its reference coordinates with the
-    // stresses kept. In large strain it had moved with the self-weight settlement (13 mm at the
-    // surface of the paper's 10 m block), so a coupled DEM bed built on y = 0 started 13 mm
-    // above the interface and fell (run P1, docs/validation.md).
-    m.x.copy_from_slice(&m.grid.x0);
-    // dynamic boundaries: supports that go away leave their reactions as constant forces
-    let fix_dyn = fixities(c, &m, true);
+    let t = Instant::now();
+    let static_steps = m.solve_static(
+        dt,
+        s.geostatic.local_damping,
+        s.geostatic.ratio,
+        s.geostatic.max_steps,
+    )?;
+    log(&format!(
+        "geostatic stage: equilibrium after {static_steps} steps ({:.1} s), ratio {:.2e}",
+        t.elapsed().as_secs_f64(),
+        m.unbalanced_ratio()
+    ));
+    m.loads.truncate(n_loads);
+    let g = (s.gravity.g[0].powi(2) + s.gravity.g[1].powi(2)).sqrt();
+    let laws = m.apply_modulus_laws(|mi| {
+        let li = c.layers.iter().position(|l| l.material == mi).unwrap_or(0);
+        geostatic_p_top(&c.layers, &c.materials, li, g)
+    });
+    for (mi, v) in laws {
+        log(&format!(
+            "modulus law of {}: E0 = {v:.4e} Pa (E = e_top at the layer top)",
+            c.materials[mi].name
+        ));
+        e0.push((c.materials[mi].name.clone(), v));
+    }
+    Ok((static_steps, e0))
+}
+
+/// The dynamic stage's boundaries: supports that go away leave their reactions as constant
+/// forces, viscous boundaries take their place, and Rayleigh damping is switched on.
+fn dynamic_boundaries(c: &Checked, m: &mut Model) -> Result<(), FdmError> {
+    let s = &c.scenario;
+    let fix_dyn = fixities(c, m, true);
     for n in 0..m.grid.n_gp() {
         for (i, bit) in [FIX_X, FIX_Y].iter().enumerate() {
             if m.fix[n] & bit != 0 && fix_dyn[n] & bit == 0 {
@@ -218,6 +277,12 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
     if s.damping.ratio > 0.0 {
         m.damping = Damping::rayleigh(s.damping.ratio, s.damping.frequency.unwrap_or(1.0));
     }
+    Ok(())
+}
+
+/// The scenario's point loads and tractions.
+fn add_loads(c: &Checked, m: &mut Model) -> Result<(), FdmError> {
+    let s = &c.scenario;
     for (i, l) in s.loads.iter().enumerate() {
         let time = c.loads[i];
         match l.kind.as_str() {
@@ -247,30 +312,7 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
             }
         }
     }
-    let dt_limit = m.stable_dt();
-    let dt = match s.solver.dt {
-        Some(dt) => {
-            if dt > dt_limit {
-                return Err(FdmError::Scenario {
-                    path: "solver.dt".into(),
-                    msg: format!("{dt:.4e} s is above the stable limit {dt_limit:.4e} s"),
-                });
-            }
-            dt
-        }
-        None => s.solver.safety * dt_limit,
-    };
-    m.check_dt(dt)?;
-    m.timers = Default::default();
-    Ok(Prepared {
-        model: m,
-        dt,
-        dt_limit,
-        probes,
-        lines,
-        static_steps,
-        e0,
-    })
+    Ok(())
 }
 
 /// The stable time step of the dynamic stage of a scenario (s), without the safety factor:
@@ -284,23 +326,27 @@ pub fn critical_dt(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<f64, FdmErr
     Ok(prepare(&c, log)?.dt_limit)
 }
 
+/// What a probe records, with its unit: the grid point's displacement, velocity and
+/// acceleration and the zone's stresses, in the order of the history columns.
+const PROBE_QUANTITIES: [(&str, &str); 10] = [
+    ("ux", "m"),
+    ("uy", "m"),
+    ("vx", "m/s"),
+    ("vy", "m/s"),
+    ("ax", "m/s2"),
+    ("ay", "m/s2"),
+    ("sxx", "Pa"),
+    ("syy", "Pa"),
+    ("sxy", "Pa"),
+    ("szz", "Pa"),
+];
+
 /// History channels of the probes: per probe ux, uy, vx, vy, ax, ay (grid point) and sxx, syy,
 /// sxy, szz (zone).
 pub fn probe_channels(probes: &[Probe]) -> Vec<(String, &'static str)> {
     let mut ch = Vec::new();
     for p in probes {
-        for (q, u) in [
-            ("ux", "m"),
-            ("uy", "m"),
-            ("vx", "m/s"),
-            ("vy", "m/s"),
-            ("ax", "m/s2"),
-            ("ay", "m/s2"),
-            ("sxx", "Pa"),
-            ("syy", "Pa"),
-            ("sxy", "Pa"),
-            ("szz", "Pa"),
-        ] {
+        for (q, u) in PROBE_QUANTITIES {
             ch.push((format!("{}.{q}", p.name), u));
         }
     }

@@ -585,362 +585,20 @@ impl Scenario {
     /// the built model: see [`Checked::build`]).
     pub fn check(self) -> Result<Checked, FdmError> {
         let m = &self.mesh;
-        positive("mesh.width", m.width)?;
-        if !(m.origin[0].is_finite() && m.origin[1].is_finite()) {
-            return Err(err("mesh.origin", "must be finite"));
-        }
-        let nx = match (m.zones_x, m.zone_size_x) {
-            (Some(n), None) => {
-                if n == 0 {
-                    return Err(err("mesh.zones_x", "must be at least 1"));
-                }
-                n
-            }
-            (None, Some(s)) => {
-                positive("mesh.zone_size_x", s)?;
-                divides("mesh.zone_size_x", m.width, s)?
-            }
-            (Some(_), Some(_)) => return Err(err("mesh", "give zones_x or zone_size_x, not both")),
-            (None, None) => return Err(err("mesh", "missing zones_x (or zone_size_x)")),
-        };
-        if let Some(s) = m.zone_size_y {
-            positive("mesh.zone_size_y", s)?;
-        }
-        // materials
-        if self.materials.is_empty() {
-            return Err(err("materials", "at least one material is needed"));
-        }
-        let mut names = BTreeSet::new();
-        let mut materials = Vec::new();
-        for (i, ms) in self.materials.iter().enumerate() {
-            let p = |k: &str| format!("materials[{i}].{k}");
-            if !names.insert(ms.name.clone()) {
-                return Err(err(
-                    p("name"),
-                    format!("duplicate material name {:?}", ms.name),
-                ));
-            }
-            positive(&p("density"), ms.density)?;
-            positive(&p("young"), ms.young)?;
-            if !(ms.poisson > -1.0 && ms.poisson < 0.5) {
-                return Err(err(
-                    p("poisson"),
-                    format!("must satisfy -1 < nu < 0.5, got {}", ms.poisson),
-                ));
-            }
-            let plastic = match ms.model.as_str() {
-                "elastic" => {
-                    for (k, v) in [
-                        ("cohesion", ms.cohesion),
-                        ("friction", ms.friction),
-                        ("tension", ms.tension),
-                    ] {
-                        if v.is_some() {
-                            return Err(err(p(k), "only for model = \"mohr_coulomb\""));
-                        }
-                    }
-                    None
-                }
-                "mohr_coulomb" => {
-                    let c = ms
-                        .cohesion
-                        .ok_or_else(|| err(p("cohesion"), "required for mohr_coulomb (Pa)"))?;
-                    non_negative(&p("cohesion"), c)?;
-                    let phi = ms
-                        .friction
-                        .ok_or_else(|| err(p("friction"), "required for mohr_coulomb (degrees)"))?;
-                    if !(0.0..90.0).contains(&phi) {
-                        return Err(err(
-                            p("friction"),
-                            format!("must be in [0, 90) degrees, got {phi}"),
-                        ));
-                    }
-                    if !(0.0..=phi).contains(&ms.dilation) {
-                        return Err(err(
-                            p("dilation"),
-                            format!(
-                                "must be in [0, friction = {phi}] degrees, got {}",
-                                ms.dilation
-                            ),
-                        ));
-                    }
-                    let t = ms.tension.unwrap_or(f64::INFINITY);
-                    if t.is_nan() || t < 0.0 {
-                        return Err(err(p("tension"), format!("must be >= 0, got {t}")));
-                    }
-                    if c == 0.0 && phi == 0.0 {
-                        return Err(err(
-                            p("cohesion"),
-                            "cohesion and friction cannot both be zero",
-                        ));
-                    }
-                    Some(MohrCoulomb::new(c, phi, ms.dilation, t))
-                }
-                other => {
-                    return Err(err(
-                        p("model"),
-                        format!("unknown model {other:?} (known: elastic, mohr_coulomb)"),
-                    ))
-                }
-            };
-            let modulus_law = match &ms.modulus_law {
-                None => None,
-                Some(l) => {
-                    positive(&p("modulus_law.e_top"), l.e_top)?;
-                    if !(l.n.is_finite() && (0.0..=2.0).contains(&l.n)) {
-                        return Err(err(
-                            p("modulus_law.n"),
-                            format!("must be in [0, 2], got {}", l.n),
-                        ));
-                    }
-                    positive(&p("modulus_law.p0"), l.p0)?;
-                    positive(&p("modulus_law.p_min"), l.p_min)?;
-                    Some(PressurePower {
-                        e_top: l.e_top,
-                        n: l.n,
-                        p0: l.p0,
-                        p_min: l.p_min,
-                    })
-                }
-            };
-            materials.push(Material {
-                name: ms.name.clone(),
-                density: ms.density,
-                elastic: Elastic::from_young(ms.young, ms.poisson),
-                poisson: ms.poisson,
-                plastic,
-                modulus_law,
-            });
-        }
-        // layers
-        if self.layers.is_empty() {
-            return Err(err("layers", "at least one layer is needed"));
-        }
-        let mut layers = Vec::new();
-        for (i, l) in self.layers.iter().enumerate() {
-            let p = |k: &str| format!("layers[{i}].{k}");
-            positive(&p("thickness"), l.thickness)?;
-            let mi = self
-                .materials
-                .iter()
-                .position(|m| m.name == l.material)
-                .ok_or_else(|| err(p("material"), format!("no material named {:?}", l.material)))?;
-            let rows = match (l.zones, m.zone_size_y) {
-                (Some(0), _) => return Err(err(p("zones"), "must be at least 1")),
-                (Some(n), _) => n,
-                (None, Some(s)) => divides(&p("thickness"), l.thickness, s)?,
-                (None, None) => {
-                    return Err(err(
-                        p("zones"),
-                        "missing: give layers[].zones or mesh.zone_size_y",
-                    ))
-                }
-            };
-            layers.push(LayerSpec {
-                name: l.name.clone(),
-                thickness: l.thickness,
-                rows,
-                material: mi,
-            });
-        }
+        let nx = check_mesh(m)?;
+        let materials = check_materials(&self.materials)?;
+        let layers = check_layers(&self.layers, &self.materials, m)?;
         let height: f64 = layers.iter().map(|l| l.thickness).sum();
-        // solver
-        let mode = match self.solver.mode.as_str() {
-            "large" => StrainMode::Large,
-            "small" => StrainMode::Small,
-            o => {
-                return Err(err(
-                    "solver.mode",
-                    format!("unknown mode {o:?} (known: large, small)"),
-                ))
-            }
-        };
-        if let Some(dt) = self.solver.dt {
-            positive("solver.dt", dt)?;
-        }
-        if !(self.solver.safety > 0.0 && self.solver.safety <= 1.0) {
-            return Err(err(
-                "solver.safety",
-                format!("must be in (0, 1], got {}", self.solver.safety),
-            ));
-        }
-        non_negative("solver.duration", self.solver.duration)?;
+        let mode = check_solver(&self.solver)?;
         if !(self.gravity.g[0].is_finite() && self.gravity.g[1].is_finite()) {
             return Err(err("gravity.g", "must be finite"));
         }
-        let gs = &self.geostatic;
-        if !(0.0..1.0).contains(&gs.local_damping) {
-            return Err(err(
-                "geostatic.local_damping",
-                format!("must be in [0, 1), got {}", gs.local_damping),
-            ));
-        }
-        positive("geostatic.ratio", gs.ratio)?;
-        if gs.max_steps == 0 {
-            return Err(err("geostatic.max_steps", "must be at least 1"));
-        }
-        for (i, sc) in gs.surcharge.iter().enumerate() {
-            let p = |k: &str| format!("geostatic.surcharge[{i}].{k}");
-            if !(sc.pressure.is_finite() && sc.pressure >= 0.0) {
-                return Err(err(
-                    p("pressure"),
-                    format!(
-                        "must be finite and >= 0 (Pa, downward), got {}",
-                        sc.pressure
-                    ),
-                ));
-            }
-            let [a, b] = sc.range;
-            let (x0, x1) = (m.origin[0], m.origin[0] + m.width);
-            if !(a.is_finite() && b.is_finite() && a < b && a < x1 && b > x0) {
-                return Err(err(
-                    p("range"),
-                    format!("[{a}, {b}] must be increasing and overlap the top [{x0}, {x1}] (m)"),
-                ));
-            }
-        }
-        let d = &self.damping;
-        if !(d.ratio.is_finite() && (0.0..1.0).contains(&d.ratio)) {
-            return Err(err(
-                "damping.ratio",
-                format!("must be in [0, 1), got {}", d.ratio),
-            ));
-        }
-        if d.ratio > 0.0 {
-            let f = d
-                .frequency
-                .ok_or_else(|| err("damping.frequency", "required when damping.ratio > 0 (Hz)"))?;
-            positive("damping.frequency", f)?;
-        }
-        let b = &self.boundaries;
-        let sides = [
-            boundary_kind("boundaries.bottom", &b.bottom)?,
-            boundary_kind("boundaries.left", &b.left)?,
-            boundary_kind("boundaries.right", &b.right)?,
-            boundary_kind("boundaries.top", &b.top)?,
-        ];
-        positive("boundaries.alpha_n", b.alpha_n)?;
-        positive("boundaries.alpha_t", b.alpha_t)?;
-        if let Some(r) = b.source_distance {
-            positive("boundaries.source_distance", r)?;
-        }
-        // loads
-        let bounds = [
-            m.origin[0],
-            m.origin[1],
-            m.origin[0] + m.width,
-            m.origin[1] + height,
-        ];
-        let inside = |p: [f64; 2]| {
-            let eps = 1e-9 * (m.width + height);
-            p[0] >= bounds[0] - eps
-                && p[0] <= bounds[2] + eps
-                && p[1] >= bounds[1] - eps
-                && p[1] <= bounds[3] + eps
-        };
-        let mut loads = Vec::new();
-        for (i, l) in self.loads.iter().enumerate() {
-            let p = |k: &str| format!("loads[{i}].{k}");
-            match l.kind.as_str() {
-                "point" => {
-                    let at =
-                        l.at.ok_or_else(|| err(p("at"), "required for a point load ([x, y], m)"))?;
-                    if !inside(at) {
-                        return Err(err(
-                            p("at"),
-                            format!("{at:?} is outside the mesh {bounds:?}"),
-                        ));
-                    }
-                    let f = l.force.ok_or_else(|| {
-                        err(p("force"), "required for a point load ([fx, fy], N/m)")
-                    })?;
-                    if !(f[0].is_finite() && f[1].is_finite()) {
-                        return Err(err(p("force"), "must be finite"));
-                    }
-                }
-                "traction" => {
-                    let g = l.group.clone().unwrap_or_else(|| "top".into());
-                    if !["top", "bottom", "left", "right"].contains(&g.as_str()) {
-                        return Err(err(
-                            p("group"),
-                            format!(
-                                "unknown boundary group {g:?} (known: top, bottom, left, right)"
-                            ),
-                        ));
-                    }
-                    let r = l.range.ok_or_else(|| {
-                        err(p("range"), "required for a traction ([from, to], m)")
-                    })?;
-                    if r[0] >= r[1] || r[0].is_nan() || r[1].is_nan() {
-                        return Err(err(p("range"), format!("must have from < to, got {r:?}")));
-                    }
-                    let t = l.traction.ok_or_else(|| {
-                        err(p("traction"), "required for a traction ([tx, ty], Pa)")
-                    })?;
-                    if !(t[0].is_finite() && t[1].is_finite()) {
-                        return Err(err(p("traction"), "must be finite"));
-                    }
-                }
-                o => {
-                    return Err(err(
-                        p("kind"),
-                        format!("unknown load kind {o:?} (known: point, traction)"),
-                    ))
-                }
-            }
-            loads.push(time_fn(&p("time"), &l.time)?);
-        }
-        // probes
-        let mut pn = BTreeSet::new();
-        for (i, pr) in self.probes.iter().enumerate() {
-            if pr.name.is_empty() || pr.name.contains('/') || pr.name.contains('\n') {
-                return Err(err(
-                    format!("probes[{i}].name"),
-                    "must be non-empty, without '/'",
-                ));
-            }
-            if !pn.insert(pr.name.clone()) {
-                return Err(err(
-                    format!("probes[{i}].name"),
-                    format!("duplicate probe name {:?}", pr.name),
-                ));
-            }
-            if !inside(pr.at) {
-                return Err(err(
-                    format!("probes[{i}].at"),
-                    format!("{:?} is outside the mesh {bounds:?}", pr.at),
-                ));
-            }
-        }
-        // lines
-        for (i, l) in self.lines.iter().enumerate() {
-            if l.name.is_empty() || l.name.contains(['/', '\n', '.']) {
-                return Err(err(
-                    format!("lines[{i}].name"),
-                    format!("{:?}: must be non-empty, without '/' or '.'", l.name),
-                ));
-            }
-            if !pn.insert(l.name.clone()) {
-                return Err(err(
-                    format!("lines[{i}].name"),
-                    format!("duplicate probe or line name {:?}", l.name),
-                ));
-            }
-            if l.n == 0 || l.n > 1000 {
-                return Err(err(
-                    format!("lines[{i}].n"),
-                    format!("{}: allowed 1..=1000", l.n),
-                ));
-            }
-            for (key, p) in [("from", l.from), ("to", l.to)] {
-                if !inside(p) {
-                    return Err(err(
-                        format!("lines[{i}].{key}"),
-                        format!("{p:?} is outside the mesh {bounds:?}"),
-                    ));
-                }
-            }
-        }
+        check_geostatic(&self.geostatic, m)?;
+        check_damping(&self.damping)?;
+        let sides = check_boundaries(&self.boundaries)?;
+        let extent = Extent::of(m, height);
+        let loads = check_loads(&self.loads, &extent)?;
+        check_probes_and_lines(&self.probes, &self.lines, &extent)?;
         if let Some(h) = self.output.history_interval {
             positive("output.history_interval", h)?;
         }
@@ -954,6 +612,423 @@ impl Scenario {
             nx,
             loads,
         })
+    }
+}
+
+/// `[mesh]`: the width, the origin and the zone count across (from `zones_x` or
+/// `zone_size_x`).
+fn check_mesh(m: &MeshSection) -> Result<usize, FdmError> {
+    positive("mesh.width", m.width)?;
+    if !(m.origin[0].is_finite() && m.origin[1].is_finite()) {
+        return Err(err("mesh.origin", "must be finite"));
+    }
+    let nx = match (m.zones_x, m.zone_size_x) {
+        (Some(n), None) => {
+            if n == 0 {
+                return Err(err("mesh.zones_x", "must be at least 1"));
+            }
+            n
+        }
+        (None, Some(s)) => {
+            positive("mesh.zone_size_x", s)?;
+            divides("mesh.zone_size_x", m.width, s)?
+        }
+        (Some(_), Some(_)) => return Err(err("mesh", "give zones_x or zone_size_x, not both")),
+        (None, None) => return Err(err("mesh", "missing zones_x (or zone_size_x)")),
+    };
+    if let Some(s) = m.zone_size_y {
+        positive("mesh.zone_size_y", s)?;
+    }
+    Ok(nx)
+}
+
+/// `[[materials]]`: unique names, then each material's elastic constants, plastic model and
+/// modulus law.
+fn check_materials(sections: &[MaterialSection]) -> Result<Vec<Material>, FdmError> {
+    if sections.is_empty() {
+        return Err(err("materials", "at least one material is needed"));
+    }
+    let mut names = BTreeSet::new();
+    let mut materials = Vec::new();
+    for (i, ms) in sections.iter().enumerate() {
+        let p = |k: &str| format!("materials[{i}].{k}");
+        if !names.insert(ms.name.clone()) {
+            return Err(err(
+                p("name"),
+                format!("duplicate material name {:?}", ms.name),
+            ));
+        }
+        materials.push(check_material(i, ms)?);
+    }
+    Ok(materials)
+}
+
+/// One `[[materials]]` entry (`materials[i]`).
+fn check_material(i: usize, ms: &MaterialSection) -> Result<Material, FdmError> {
+    let p = |k: &str| format!("materials[{i}].{k}");
+    positive(&p("density"), ms.density)?;
+    positive(&p("young"), ms.young)?;
+    if !(ms.poisson > -1.0 && ms.poisson < 0.5) {
+        return Err(err(
+            p("poisson"),
+            format!("must satisfy -1 < nu < 0.5, got {}", ms.poisson),
+        ));
+    }
+    let plastic = match ms.model.as_str() {
+        "elastic" => {
+            for (k, v) in [
+                ("cohesion", ms.cohesion),
+                ("friction", ms.friction),
+                ("tension", ms.tension),
+            ] {
+                if v.is_some() {
+                    return Err(err(p(k), "only for model = \"mohr_coulomb\""));
+                }
+            }
+            None
+        }
+        "mohr_coulomb" => {
+            let c = ms
+                .cohesion
+                .ok_or_else(|| err(p("cohesion"), "required for mohr_coulomb (Pa)"))?;
+            non_negative(&p("cohesion"), c)?;
+            let phi = ms
+                .friction
+                .ok_or_else(|| err(p("friction"), "required for mohr_coulomb (degrees)"))?;
+            if !(0.0..90.0).contains(&phi) {
+                return Err(err(
+                    p("friction"),
+                    format!("must be in [0, 90) degrees, got {phi}"),
+                ));
+            }
+            if !(0.0..=phi).contains(&ms.dilation) {
+                return Err(err(
+                    p("dilation"),
+                    format!(
+                        "must be in [0, friction = {phi}] degrees, got {}",
+                        ms.dilation
+                    ),
+                ));
+            }
+            let t = ms.tension.unwrap_or(f64::INFINITY);
+            if t.is_nan() || t < 0.0 {
+                return Err(err(p("tension"), format!("must be >= 0, got {t}")));
+            }
+            if c == 0.0 && phi == 0.0 {
+                return Err(err(
+                    p("cohesion"),
+                    "cohesion and friction cannot both be zero",
+                ));
+            }
+            Some(MohrCoulomb::new(c, phi, ms.dilation, t))
+        }
+        other => {
+            return Err(err(
+                p("model"),
+                format!("unknown model {other:?} (known: elastic, mohr_coulomb)"),
+            ))
+        }
+    };
+    let modulus_law = match &ms.modulus_law {
+        None => None,
+        Some(l) => {
+            positive(&p("modulus_law.e_top"), l.e_top)?;
+            if !(l.n.is_finite() && (0.0..=2.0).contains(&l.n)) {
+                return Err(err(
+                    p("modulus_law.n"),
+                    format!("must be in [0, 2], got {}", l.n),
+                ));
+            }
+            positive(&p("modulus_law.p0"), l.p0)?;
+            positive(&p("modulus_law.p_min"), l.p_min)?;
+            Some(PressurePower {
+                e_top: l.e_top,
+                n: l.n,
+                p0: l.p0,
+                p_min: l.p_min,
+            })
+        }
+    };
+    Ok(Material {
+        name: ms.name.clone(),
+        density: ms.density,
+        elastic: Elastic::from_young(ms.young, ms.poisson),
+        poisson: ms.poisson,
+        plastic,
+        modulus_law,
+    })
+}
+
+/// `[[layers]]`: thickness, material and zone rows of each layer, top down.
+fn check_layers(
+    sections: &[LayerSection],
+    materials: &[MaterialSection],
+    m: &MeshSection,
+) -> Result<Vec<LayerSpec>, FdmError> {
+    if sections.is_empty() {
+        return Err(err("layers", "at least one layer is needed"));
+    }
+    let mut layers = Vec::new();
+    for (i, l) in sections.iter().enumerate() {
+        let p = |k: &str| format!("layers[{i}].{k}");
+        positive(&p("thickness"), l.thickness)?;
+        let mi = materials
+            .iter()
+            .position(|m| m.name == l.material)
+            .ok_or_else(|| err(p("material"), format!("no material named {:?}", l.material)))?;
+        let rows = match (l.zones, m.zone_size_y) {
+            (Some(0), _) => return Err(err(p("zones"), "must be at least 1")),
+            (Some(n), _) => n,
+            (None, Some(s)) => divides(&p("thickness"), l.thickness, s)?,
+            (None, None) => {
+                return Err(err(
+                    p("zones"),
+                    "missing: give layers[].zones or mesh.zone_size_y",
+                ))
+            }
+        };
+        layers.push(LayerSpec {
+            name: l.name.clone(),
+            thickness: l.thickness,
+            rows,
+            material: mi,
+        });
+    }
+    Ok(layers)
+}
+
+/// `[solver]`: the strain mode, the step and its safety factor, the duration.
+fn check_solver(s: &SolverSection) -> Result<StrainMode, FdmError> {
+    let mode = match s.mode.as_str() {
+        "large" => StrainMode::Large,
+        "small" => StrainMode::Small,
+        o => {
+            return Err(err(
+                "solver.mode",
+                format!("unknown mode {o:?} (known: large, small)"),
+            ))
+        }
+    };
+    if let Some(dt) = s.dt {
+        positive("solver.dt", dt)?;
+    }
+    if !(s.safety > 0.0 && s.safety <= 1.0) {
+        return Err(err(
+            "solver.safety",
+            format!("must be in (0, 1], got {}", s.safety),
+        ));
+    }
+    non_negative("solver.duration", s.duration)?;
+    Ok(mode)
+}
+
+/// `[geostatic]`: the settling run and its surcharges over the top.
+fn check_geostatic(gs: &GeostaticSection, m: &MeshSection) -> Result<(), FdmError> {
+    if !(0.0..1.0).contains(&gs.local_damping) {
+        return Err(err(
+            "geostatic.local_damping",
+            format!("must be in [0, 1), got {}", gs.local_damping),
+        ));
+    }
+    positive("geostatic.ratio", gs.ratio)?;
+    if gs.max_steps == 0 {
+        return Err(err("geostatic.max_steps", "must be at least 1"));
+    }
+    for (i, sc) in gs.surcharge.iter().enumerate() {
+        let p = |k: &str| format!("geostatic.surcharge[{i}].{k}");
+        if !(sc.pressure.is_finite() && sc.pressure >= 0.0) {
+            return Err(err(
+                p("pressure"),
+                format!(
+                    "must be finite and >= 0 (Pa, downward), got {}",
+                    sc.pressure
+                ),
+            ));
+        }
+        let [a, b] = sc.range;
+        let (x0, x1) = (m.origin[0], m.origin[0] + m.width);
+        if !(a.is_finite() && b.is_finite() && a < b && a < x1 && b > x0) {
+            return Err(err(
+                p("range"),
+                format!("[{a}, {b}] must be increasing and overlap the top [{x0}, {x1}] (m)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `[damping]`: the Rayleigh ratio and its frequency.
+fn check_damping(d: &DampingSection) -> Result<(), FdmError> {
+    if !(d.ratio.is_finite() && (0.0..1.0).contains(&d.ratio)) {
+        return Err(err(
+            "damping.ratio",
+            format!("must be in [0, 1), got {}", d.ratio),
+        ));
+    }
+    if d.ratio > 0.0 {
+        let f = d
+            .frequency
+            .ok_or_else(|| err("damping.frequency", "required when damping.ratio > 0 (Hz)"))?;
+        positive("damping.frequency", f)?;
+    }
+    Ok(())
+}
+
+/// `[boundaries]`: the kind of each side and the viscous boundary's coefficients.
+fn check_boundaries(b: &BoundarySection) -> Result<[BoundaryKind; 4], FdmError> {
+    let sides = [
+        boundary_kind("boundaries.bottom", &b.bottom)?,
+        boundary_kind("boundaries.left", &b.left)?,
+        boundary_kind("boundaries.right", &b.right)?,
+        boundary_kind("boundaries.top", &b.top)?,
+    ];
+    positive("boundaries.alpha_n", b.alpha_n)?;
+    positive("boundaries.alpha_t", b.alpha_t)?;
+    if let Some(r) = b.source_distance {
+        positive("boundaries.source_distance", r)?;
+    }
+    Ok(sides)
+}
+
+/// `[[loads]]`: where each load acts and its time function.
+fn check_loads(sections: &[LoadSection], extent: &Extent) -> Result<Vec<TimeFn>, FdmError> {
+    let bounds = extent.bounds;
+    let mut loads = Vec::new();
+    for (i, l) in sections.iter().enumerate() {
+        let p = |k: &str| format!("loads[{i}].{k}");
+        match l.kind.as_str() {
+            "point" => {
+                let at =
+                    l.at.ok_or_else(|| err(p("at"), "required for a point load ([x, y], m)"))?;
+                if !extent.contains(at) {
+                    return Err(err(
+                        p("at"),
+                        format!("{at:?} is outside the mesh {bounds:?}"),
+                    ));
+                }
+                let f = l
+                    .force
+                    .ok_or_else(|| err(p("force"), "required for a point load ([fx, fy], N/m)"))?;
+                if !(f[0].is_finite() && f[1].is_finite()) {
+                    return Err(err(p("force"), "must be finite"));
+                }
+            }
+            "traction" => {
+                let g = l.group.clone().unwrap_or_else(|| "top".into());
+                if !["top", "bottom", "left", "right"].contains(&g.as_str()) {
+                    return Err(err(
+                        p("group"),
+                        format!("unknown boundary group {g:?} (known: top, bottom, left, right)"),
+                    ));
+                }
+                let r = l
+                    .range
+                    .ok_or_else(|| err(p("range"), "required for a traction ([from, to], m)"))?;
+                if r[0] >= r[1] || r[0].is_nan() || r[1].is_nan() {
+                    return Err(err(p("range"), format!("must have from < to, got {r:?}")));
+                }
+                let t = l
+                    .traction
+                    .ok_or_else(|| err(p("traction"), "required for a traction ([tx, ty], Pa)"))?;
+                if !(t[0].is_finite() && t[1].is_finite()) {
+                    return Err(err(p("traction"), "must be finite"));
+                }
+            }
+            o => {
+                return Err(err(
+                    p("kind"),
+                    format!("unknown load kind {o:?} (known: point, traction)"),
+                ))
+            }
+        }
+        loads.push(time_fn(&p("time"), &l.time)?);
+    }
+    Ok(loads)
+}
+
+/// `[[probes]]` and `[[lines]]`: unique names (shared between the two) and points inside the
+/// mesh.
+fn check_probes_and_lines(
+    probes: &[ProbeSection],
+    lines: &[LineSection],
+    extent: &Extent,
+) -> Result<(), FdmError> {
+    let bounds = extent.bounds;
+    let mut pn = BTreeSet::new();
+    for (i, pr) in probes.iter().enumerate() {
+        if pr.name.is_empty() || pr.name.contains('/') || pr.name.contains('\n') {
+            return Err(err(
+                format!("probes[{i}].name"),
+                "must be non-empty, without '/'",
+            ));
+        }
+        if !pn.insert(pr.name.clone()) {
+            return Err(err(
+                format!("probes[{i}].name"),
+                format!("duplicate probe name {:?}", pr.name),
+            ));
+        }
+        if !extent.contains(pr.at) {
+            return Err(err(
+                format!("probes[{i}].at"),
+                format!("{:?} is outside the mesh {bounds:?}", pr.at),
+            ));
+        }
+    }
+    // lines
+    for (i, l) in lines.iter().enumerate() {
+        if l.name.is_empty() || l.name.contains(['/', '\n', '.']) {
+            return Err(err(
+                format!("lines[{i}].name"),
+                format!("{:?}: must be non-empty, without '/' or '.'", l.name),
+            ));
+        }
+        if !pn.insert(l.name.clone()) {
+            return Err(err(
+                format!("lines[{i}].name"),
+                format!("duplicate probe or line name {:?}", l.name),
+            ));
+        }
+        if l.n == 0 || l.n > 1000 {
+            return Err(err(
+                format!("lines[{i}].n"),
+                format!("{}: allowed 1..=1000", l.n),
+            ));
+        }
+        for (key, p) in [("from", l.from), ("to", l.to)] {
+            if !extent.contains(p) {
+                return Err(err(
+                    format!("lines[{i}].{key}"),
+                    format!("{p:?} is outside the mesh {bounds:?}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The mesh's box [x0, y0, x1, y1] (m) and the tolerance of the inside test.
+struct Extent {
+    bounds: [f64; 4],
+    eps: f64,
+}
+
+impl Extent {
+    fn of(m: &MeshSection, height: f64) -> Extent {
+        Extent {
+            bounds: [
+                m.origin[0],
+                m.origin[1],
+                m.origin[0] + m.width,
+                m.origin[1] + height,
+            ],
+            eps: 1e-9 * (m.width + height),
+        }
+    }
+
+    fn contains(&self, p: [f64; 2]) -> bool {
+        let (b, eps) = (&self.bounds, self.eps);
+        p[0] >= b[0] - eps && p[0] <= b[2] + eps && p[1] >= b[1] - eps && p[1] <= b[3] + eps
     }
 }
 
