@@ -414,7 +414,7 @@ pub fn pack(
         ..StepParams::default()
     };
     params.dt = time_step(&w, spec, &params);
-    let mut pipe = DemPipeline::new();
+    let pipe = DemPipeline::new();
     let n_disks = w.disks.len();
     let t_sleep = sc.sleepers.as_ref().map(|s| s.settle_time_s).unwrap_or(0.0);
     let total =
@@ -425,26 +425,14 @@ pub fn pack(
     } else {
         None
     };
+    let mut st = Stepping {
+        pipe,
+        params,
+        bar: bar.as_ref(),
+    };
     let mut history = Vec::new();
-    let tpw = spec.thickness * width;
     let rho = spec.density;
-    // 1. deposition
-    let n_settle = (sc.pack.max_settle_time_s / params.dt) as u64;
-    let check = 200u64;
-    let mut k = 0u64;
-    while k < n_settle {
-        pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
-        k += 1;
-        if k % check == 0 {
-            if let Some(b) = &bar {
-                b.set_position(w.step);
-            }
-            if w.time > 0.1 && mean_speed(&w) < sc.pack.settle_speed_m_s {
-                break;
-            }
-        }
-    }
-    dem::check_finite(&w).map_err(crate::bed::dem_err)?;
+    deposit(sc, &mut w, &mut st)?;
     let surface = |w: &DemWorld| {
         w.disks
             .pos
@@ -462,9 +450,109 @@ pub fn pack(
         density: rho_dep,
         plate_stress: 0.0,
     });
+    let compacted = compact(sc, &mut w, &mut st, mat, a_rock, width, &mut history)?;
+    let h = compacted.plate_height;
+    let (bulk, por) = density(a_rock, width, h, rho);
+    let mut bed = Bed {
+        width,
+        height: h,
+        bulk_density: bulk,
+        porosity: por,
+        outline_area: a_rock,
+        disk_density,
+        dem: spec.clone(),
+        stones: crate::bed::stones_of(&w, &sb),
+        sleepers: Vec::new(),
+        end_slope: None,
+        stabilised: None,
+        tamped: None,
+        seat_stiffness: Vec::new(),
+    };
+    // 2b. end slopes: cut the compacted box to the trapezoid and let the ends settle freely
+    if let Some(sl) = sc.pack.end_slope {
+        let (w2, sb2) = cut_to_slopes(
+            &mut bed,
+            sl,
+            sc.pack.slope_settle_time_s,
+            &mut st.params,
+            spec,
+            &mut st.pipe,
+            st.bar,
+        )?;
+        w = w2;
+        sb = sb2;
+    }
+    // 3. sleepers on the bed (plate lifted away)
+    if let Some(ss) = sc.sleepers.as_ref().filter(|s| s.count > 0) {
+        seat_sleepers(sc, ss, &mut w, &mut st, &compacted, &mut bed, &sb)?;
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(PackResult {
+        bed,
+        history,
+        steps: w.step,
+        disks: n_disks,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        deposited_density: rho_dep,
+    })
+}
+
+/// What the packing's stages step with: the pipeline, its parameters and the progress bar.
+struct Stepping<'a> {
+    pipe: DemPipeline,
+    params: StepParams,
+    bar: Option<&'a indicatif::ProgressBar>,
+}
+
+/// Where compaction left the plate, and the progress interval the sleepers' settling keeps.
+struct Compacted {
+    plate: dem::WallId,
+    plate_height: f64,
+    check: u64,
+}
+
+/// 1. Deposition: the laid-out stones fall and settle until their mean speed is below
+/// `settle_speed_m_s` (after 0.1 s) or `max_settle_time_s` is over.
+fn deposit(sc: &PackScenario, w: &mut DemWorld, st: &mut Stepping) -> Result<(), BallastError> {
+    let n_settle = (sc.pack.max_settle_time_s / st.params.dt) as u64;
+    let check = 200u64;
+    let mut k = 0u64;
+    while k < n_settle {
+        st.pipe.step(&st.params, w).map_err(crate::bed::dem_err)?;
+        k += 1;
+        if k % check == 0 {
+            if let Some(b) = st.bar {
+                b.set_position(w.step);
+            }
+            if w.time > 0.1 && mean_speed(&*w) < sc.pack.settle_speed_m_s {
+                break;
+            }
+        }
+    }
+    dem::check_finite(&*w).map_err(crate::bed::dem_err)?;
+    Ok(())
+}
+
+/// 2. Compaction: a plate on the deposited bed (the first row of `history`) with a cyclic servo
+/// stress until the target density is reached or `max_cycles` are done, then half a cycle at
+/// the low stress with the bed's own friction back.
+fn compact(
+    sc: &PackScenario,
+    w: &mut DemWorld,
+    st: &mut Stepping,
+    mat: u16,
+    a_rock: f64,
+    width: f64,
+    history: &mut Vec<PackRow>,
+) -> Result<Compacted, BallastError> {
+    let spec = &sc.dem;
+    let (tpw, rho) = (spec.thickness * width, spec.density);
+    let (h_dep, rho_dep) = (history[0].height, history[0].density);
     // 2. compaction. The step estimate counts contact candidates, so recompute it for the
     // deposited (dense) state: the first one saw separated stones.
-    params.dt = params.dt.min(time_step(&w, spec, &params));
+    st.params.dt = st.params.dt.min(time_step(w, spec, &st.params));
     // friction (for the cycles) and a plate with cyclic servo stress
     w.materials[mat as usize].friction = sc.pack.compaction_friction.unwrap_or(spec.friction);
     w.dirty = true;
@@ -488,7 +576,7 @@ pub fn pack(
         alpha: 0.5,
         max_speed: 0.2,
     };
-    let half = (0.5 * sc.pack.cycle_time_s / params.dt).max(1.0) as u64;
+    let half = (0.5 * sc.pack.cycle_time_s / st.params.dt).max(1.0) as u64;
     let check = 200u64.min(half);
     let [lo, hi] = sc.pack.plate_stress_kpa;
     let plate_h = |w: &DemWorld| 0.5 * (w.walls.ends[pi][0][1] + w.walls.ends[pi][1][1]);
@@ -501,17 +589,17 @@ pub fn pack(
             w.walls.motion[pi] = servo(s * 1e3);
             let mut fsum = 0.0;
             for j in 0..half {
-                pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
+                st.pipe.step(&st.params, w).map_err(crate::bed::dem_err)?;
                 if j >= half / 2 {
                     fsum += w.walls.force[pi][1];
                 }
                 if j % check == 0 {
-                    if let Some(b) = &bar {
+                    if let Some(b) = st.bar {
                         b.set_position(w.step);
                     }
                 }
             }
-            let h = plate_h(&w);
+            let h = plate_h(&*w);
             let (d, _) = density(a_rock, width, h, rho);
             reached = d;
             history.push(PackRow {
@@ -528,100 +616,78 @@ pub fn pack(
     w.dirty = true;
     w.walls.motion[pi] = servo(lo * 1e3);
     for _ in 0..half {
-        pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
+        st.pipe.step(&st.params, w).map_err(crate::bed::dem_err)?;
     }
-    dem::check_finite(&w).map_err(crate::bed::dem_err)?;
-    let h = plate_h(&w);
-    let (bulk, por) = density(a_rock, width, h, rho);
-    let mut bed = Bed {
-        width,
-        height: h,
-        bulk_density: bulk,
-        porosity: por,
-        outline_area: a_rock,
-        disk_density,
-        dem: spec.clone(),
-        stones: crate::bed::stones_of(&w, &sb),
-        sleepers: Vec::new(),
-        end_slope: None,
-        stabilised: None,
-        tamped: None,
-        seat_stiffness: Vec::new(),
-    };
-    // 2b. end slopes: cut the compacted box to the trapezoid and let the ends settle freely
-    if let Some(sl) = sc.pack.end_slope {
-        let (w2, sb2) = cut_to_slopes(
-            &mut bed,
-            sl,
-            sc.pack.slope_settle_time_s,
-            &mut params,
-            spec,
-            &mut pipe,
-            bar.as_ref(),
-        )?;
-        w = w2;
-        sb = sb2;
+    dem::check_finite(&*w).map_err(crate::bed::dem_err)?;
+    let plate_height = plate_h(w);
+    Ok(Compacted {
+        plate,
+        plate_height,
+        check,
+    })
+}
+
+/// 3. Sleepers: the plate is lifted away, the sleepers are seated on the compacted bed and settle
+/// for `settle_time_s`; the stones and the settled sleepers are written back to `bed`.
+fn seat_sleepers(
+    sc: &PackScenario,
+    ss: &SleepersToml,
+    w: &mut DemWorld,
+    st: &mut Stepping,
+    compacted: &Compacted,
+    bed: &mut Bed,
+    sb: &crate::bed::StoneBodies,
+) -> Result<(), BallastError> {
+    let spec = &sc.dem;
+    let (width, h, check) = (bed.width, compacted.plate_height, compacted.check);
+    let (plate, pi) = (compacted.plate, compacted.plate.0 as usize);
+    if sc.pack.end_slope.is_none() {
+        // (with end slopes the world was rebuilt without plate)
+        w.walls.motion[pi] = WallMotion::Fixed;
+        w.set_wall(plate, [[width, h + 2.0], [0.0, h + 2.0]], [[0.0; 2]; 2]);
     }
-    // 3. sleepers on the bed (plate lifted away)
-    if let Some(ss) = sc.sleepers.as_ref().filter(|s| s.count > 0) {
-        if sc.pack.end_slope.is_none() {
-            // (with end slopes the world was rebuilt without plate)
-            w.walls.motion[pi] = WallMotion::Fixed;
-            w.set_wall(plate, [[width, h + 2.0], [0.0, h + 2.0]], [[0.0; 2]; 2]);
-        }
-        let tpl = crate::sleeper::SleeperTemplate::build(&crate::sleeper::SleeperSpec::type_iii())?;
-        let mut placed = Vec::new();
-        for i in 0..ss.count {
-            let xc = 0.5 * width + (i as f64 - 0.5 * (ss.count as f64 - 1.0)) * ss.spacing_m;
-            let (x0, x1) = (xc - 0.17, xc + 0.17);
-            let under = |d: &[f64; 3]| d[0] + d[2] > x0 && d[0] - d[2] < x1;
-            placed.push(tpl.seated_on(&bed.stones, xc, under, 0.001));
-        }
-        let ids = add_sleepers(&mut w, &placed, spec)?;
-        params.dt = params.dt.min(time_step(&w, spec, &params));
-        let n = (ss.settle_time_s / params.dt) as u64;
-        for j in 0..n {
-            pipe.step(&params, &mut w).map_err(crate::bed::dem_err)?;
-            if j % check == 0 {
-                if let Some(b) = &bar {
-                    b.set_position(w.step);
-                }
+    let tpl = crate::sleeper::SleeperTemplate::build(&crate::sleeper::SleeperSpec::type_iii())?;
+    let mut placed = Vec::new();
+    for i in 0..ss.count {
+        let xc = 0.5 * width + (i as f64 - 0.5 * (ss.count as f64 - 1.0)) * ss.spacing_m;
+        let (x0, x1) = (xc - 0.17, xc + 0.17);
+        let under = |d: &[f64; 3]| d[0] + d[2] > x0 && d[0] - d[2] < x1;
+        placed.push(tpl.seated_on(&bed.stones, xc, under, 0.001));
+    }
+    let ids = add_sleepers(w, &placed, spec)?;
+    st.params.dt = st.params.dt.min(time_step(w, spec, &st.params));
+    let n = (ss.settle_time_s / st.params.dt) as u64;
+    for j in 0..n {
+        st.pipe.step(&st.params, w).map_err(crate::bed::dem_err)?;
+        if j % check == 0 {
+            if let Some(b) = st.bar {
+                b.set_position(w.step);
             }
         }
-        dem::check_finite(&w).map_err(crate::bed::dem_err)?;
-        bed.stones = crate::bed::stones_of(&w, &sb);
-        let mut w2 = w.clone();
-        w2.sync_disks();
-        bed.sleepers = ids
-            .iter()
-            .map(|b| {
-                let f = w2.bodies.first_disk[b.0 as usize] as usize;
-                let n = w2.bodies.n_disks[b.0 as usize] as usize;
-                let disks = (f..f + n)
-                    .map(|d| [w2.disks.pos[d][0], w2.disks.pos[d][1], w2.disks.radius[d]])
-                    .collect();
-                // the fastener is the body right after its sleeper
-                let fd = w2.bodies.first_disk[b.0 as usize + 1] as usize;
-                PlacedSleeper {
-                    disks,
-                    fastener: [
-                        w2.disks.pos[fd][0],
-                        w2.disks.pos[fd][1],
-                        w2.disks.radius[fd],
-                    ],
-                }
-            })
-            .collect();
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    Ok(PackResult {
-        bed,
-        history,
-        steps: w.step,
-        disks: n_disks,
-        wall_seconds: t0.elapsed().as_secs_f64(),
-        deposited_density: rho_dep,
-    })
+    dem::check_finite(&*w).map_err(crate::bed::dem_err)?;
+    bed.stones = crate::bed::stones_of(w, sb);
+    let mut w2 = w.clone();
+    w2.sync_disks();
+    bed.sleepers = ids
+        .iter()
+        .map(|b| {
+            let f = w2.bodies.first_disk[b.0 as usize] as usize;
+            let n = w2.bodies.n_disks[b.0 as usize] as usize;
+            let disks = (f..f + n)
+                .map(|d| [w2.disks.pos[d][0], w2.disks.pos[d][1], w2.disks.radius[d]])
+                .collect();
+            // the fastener is the body right after its sleeper
+            let fd = w2.bodies.first_disk[b.0 as usize + 1] as usize;
+            PlacedSleeper {
+                disks,
+                fastener: [
+                    w2.disks.pos[fd][0],
+                    w2.disks.pos[fd][1],
+                    w2.disks.radius[fd],
+                ],
+            }
+        })
+        .collect();
+    Ok(())
 }
