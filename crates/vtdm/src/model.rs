@@ -180,104 +180,9 @@ impl Model {
         let mb = track.ballast_mass.unwrap_or(py.ballast_mass);
         let kb = track.ballast_stiffness.unwrap_or(py.ballast_stiffness);
         let kf = track.subgrade_stiffness.unwrap_or(py.subgrade_stiffness);
-        let mut s = Sleepers::default();
-        for i in 0..ns {
-            s.x.push((i as f64 + 0.5) * track.sleeper_spacing);
-            s.mass.push(track.sleeper_mass);
-            s.pad_k.push(track.pad_stiffness);
-            s.pad_c.push(track.pad_damping);
-            s.ballast_mass.push(mb);
-            s.ballast_k.push(kb);
-            s.ballast_c.push(track.ballast_damping);
-            s.subgrade_k.push(kf);
-            s.subgrade_c.push(track.subgrade_damping);
-            s.gap.push(0.0);
-        }
-        for (n, o) in overrides.iter().enumerate() {
-            let key = |f: &str| format!("sleepers[{n}].{f}");
-            if o.index >= ns {
-                return Err(VtdmError::invalid(
-                    &key("index"),
-                    o.index,
-                    &format!("must be < track.sleeper_count = {ns}"),
-                ));
-            }
-            let i = o.index;
-            let set = |dst: &mut f64, v: Option<f64>, f: &str, lo: f64, hi: f64| -> Result<()> {
-                if let Some(v) = v {
-                    crate::error::check_range(&key(f), v, lo, hi)?;
-                    *dst = v;
-                }
-                Ok(())
-            };
-            set(&mut s.mass[i], o.mass, "mass", 1e-3, 1e5)?;
-            set(&mut s.pad_k[i], o.pad_stiffness, "pad_stiffness", 1.0, 1e12)?;
-            set(&mut s.pad_c[i], o.pad_damping, "pad_damping", 0.0, 1e9)?;
-            set(
-                &mut s.ballast_mass[i],
-                o.ballast_mass,
-                "ballast_mass",
-                1e-3,
-                1e6,
-            )?;
-            set(
-                &mut s.ballast_k[i],
-                o.ballast_stiffness,
-                "ballast_stiffness",
-                1.0,
-                1e12,
-            )?;
-            set(
-                &mut s.ballast_c[i],
-                o.ballast_damping,
-                "ballast_damping",
-                0.0,
-                1e9,
-            )?;
-            set(
-                &mut s.subgrade_k[i],
-                o.subgrade_stiffness,
-                "subgrade_stiffness",
-                1.0,
-                1e12,
-            )?;
-            set(
-                &mut s.subgrade_c[i],
-                o.subgrade_damping,
-                "subgrade_damping",
-                0.0,
-                1e9,
-            )?;
-        }
-        for (n, d) in defects.iter().enumerate() {
-            d.validate(&format!("defects[{n}]"), length, vehicle.wheel_radius)?;
-            match *d {
-                Defect::HangingSleeper { position, gap } => {
-                    let i = s.nearest(position);
-                    s.gap[i] = gap;
-                }
-                Defect::SupportChange {
-                    layer,
-                    start,
-                    length: len,
-                    stiffness_change,
-                    damping_change,
-                } => {
-                    for i in 0..ns {
-                        if s.x[i] >= start && s.x[i] <= start + len {
-                            let (k, c) = match layer {
-                                Layer::Pad => (&mut s.pad_k[i], &mut s.pad_c[i]),
-                                Layer::Ballast => (&mut s.ballast_k[i], &mut s.ballast_c[i]),
-                                Layer::Subgrade => (&mut s.subgrade_k[i], &mut s.subgrade_c[i]),
-                            };
-                            *k *= 1.0 + stiffness_change;
-                            *c *= 1.0 + damping_change;
-                        }
-                    }
-                }
-                _ => {}
-            }
-        }
+        let mut s = Sleepers::uniform(&track, mb, kb, kf);
+        apply_overrides(&mut s, overrides)?;
+        apply_defects(&mut s, &defects, length, vehicle.wheel_radius)?;
         let ei = track.rail_youngs_modulus * track.rail_inertia;
         let m = track.rail_mass;
         let zscale = (2.0 / (m * length)).sqrt();
@@ -289,40 +194,8 @@ impl Model {
                 phi[i * n_modes + k] = zscale * (wavenumber[k] * s.x[i]).sin();
             }
         }
-        let v = &vehicle;
-        let vmass = [
-            v.car_mass / 2.0,
-            v.car_pitch_inertia / 2.0,
-            v.bogie_mass / 2.0,
-            v.bogie_pitch_inertia / 2.0,
-            v.bogie_mass / 2.0,
-            v.bogie_pitch_inertia / 2.0,
-            v.wheelset_mass / 2.0,
-            v.wheelset_mass / 2.0,
-            v.wheelset_mass / 2.0,
-            v.wheelset_mass / 2.0,
-        ];
-        let (lc, lt) = (v.bogie_semi_spacing, v.axle_semi_spacing);
-        let sec = |off: f64, bogie: usize| Spring {
-            up: (0, Some(1), off),
-            low: (bogie, Some(bogie + 1), 0.0),
-            k: v.secondary_stiffness,
-            c: v.secondary_damping,
-        };
-        let pri = |bogie: usize, off: f64, wheel: usize| Spring {
-            up: (bogie, Some(bogie + 1), off),
-            low: (WHEEL0 + wheel, None, 0.0),
-            k: v.primary_stiffness,
-            c: v.primary_damping,
-        };
-        let springs = [
-            sec(lc, 2),
-            sec(-lc, 4),
-            pri(2, lt, 0),
-            pri(2, -lt, 1),
-            pri(4, lt, 2),
-            pri(4, -lt, 3),
-        ];
+        let vmass = vehicle_masses(&vehicle);
+        let springs = suspension(&vehicle);
         let (shear_k, shear_c) = if track.shear_coupling {
             (track.shear_stiffness, track.shear_damping)
         } else {
@@ -731,6 +604,173 @@ impl Model {
         x[vo + 1] = (zt1 - zt2) / (2.0 * lc);
         Ok(x)
     }
+}
+
+impl Sleepers {
+    /// `track.sleeper_count` identical sleepers, centred in their spacings, with the ballast
+    /// mass and the ballast and subgrade stiffness `mb`, `kb`, `kf`.
+    fn uniform(track: &TrackParams, mb: f64, kb: f64, kf: f64) -> Sleepers {
+        let ns = track.sleeper_count;
+        let mut s = Sleepers::default();
+        for i in 0..ns {
+            s.x.push((i as f64 + 0.5) * track.sleeper_spacing);
+            s.mass.push(track.sleeper_mass);
+            s.pad_k.push(track.pad_stiffness);
+            s.pad_c.push(track.pad_damping);
+            s.ballast_mass.push(mb);
+            s.ballast_k.push(kb);
+            s.ballast_c.push(track.ballast_damping);
+            s.subgrade_k.push(kf);
+            s.subgrade_c.push(track.subgrade_damping);
+            s.gap.push(0.0);
+        }
+        s
+    }
+}
+
+/// `[[sleepers]]`: per-sleeper values in place of the track's, each range-checked.
+fn apply_overrides(s: &mut Sleepers, overrides: &[SleeperOverride]) -> Result<()> {
+    let ns = s.x.len();
+    for (n, o) in overrides.iter().enumerate() {
+        let key = |f: &str| format!("sleepers[{n}].{f}");
+        if o.index >= ns {
+            return Err(VtdmError::invalid(
+                &key("index"),
+                o.index,
+                &format!("must be < track.sleeper_count = {ns}"),
+            ));
+        }
+        let i = o.index;
+        let set = |dst: &mut f64, v: Option<f64>, f: &str, lo: f64, hi: f64| -> Result<()> {
+            if let Some(v) = v {
+                crate::error::check_range(&key(f), v, lo, hi)?;
+                *dst = v;
+            }
+            Ok(())
+        };
+        set(&mut s.mass[i], o.mass, "mass", 1e-3, 1e5)?;
+        set(&mut s.pad_k[i], o.pad_stiffness, "pad_stiffness", 1.0, 1e12)?;
+        set(&mut s.pad_c[i], o.pad_damping, "pad_damping", 0.0, 1e9)?;
+        set(
+            &mut s.ballast_mass[i],
+            o.ballast_mass,
+            "ballast_mass",
+            1e-3,
+            1e6,
+        )?;
+        set(
+            &mut s.ballast_k[i],
+            o.ballast_stiffness,
+            "ballast_stiffness",
+            1.0,
+            1e12,
+        )?;
+        set(
+            &mut s.ballast_c[i],
+            o.ballast_damping,
+            "ballast_damping",
+            0.0,
+            1e9,
+        )?;
+        set(
+            &mut s.subgrade_k[i],
+            o.subgrade_stiffness,
+            "subgrade_stiffness",
+            1.0,
+            1e12,
+        )?;
+        set(
+            &mut s.subgrade_c[i],
+            o.subgrade_damping,
+            "subgrade_damping",
+            0.0,
+            1e9,
+        )?;
+    }
+    Ok(())
+}
+
+/// The defects that change sleepers: a hanging sleeper's gap, a support change's stiffness and
+/// damping over its length.
+fn apply_defects(
+    s: &mut Sleepers,
+    defects: &[Defect],
+    length: f64,
+    wheel_radius: f64,
+) -> Result<()> {
+    let ns = s.x.len();
+    for (n, d) in defects.iter().enumerate() {
+        d.validate(&format!("defects[{n}]"), length, wheel_radius)?;
+        match *d {
+            Defect::HangingSleeper { position, gap } => {
+                let i = s.nearest(position);
+                s.gap[i] = gap;
+            }
+            Defect::SupportChange {
+                layer,
+                start,
+                length: len,
+                stiffness_change,
+                damping_change,
+            } => {
+                for i in 0..ns {
+                    if s.x[i] >= start && s.x[i] <= start + len {
+                        let (k, c) = match layer {
+                            Layer::Pad => (&mut s.pad_k[i], &mut s.pad_c[i]),
+                            Layer::Ballast => (&mut s.ballast_k[i], &mut s.ballast_c[i]),
+                            Layer::Subgrade => (&mut s.subgrade_k[i], &mut s.subgrade_c[i]),
+                        };
+                        *k *= 1.0 + stiffness_change;
+                        *c *= 1.0 + damping_change;
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// The vehicle's half masses and pitch inertias, one per vehicle dof (car, two bogies, four
+/// wheelsets).
+fn vehicle_masses(v: &VehicleParams) -> [f64; VEHICLE_DOFS] {
+    [
+        v.car_mass / 2.0,
+        v.car_pitch_inertia / 2.0,
+        v.bogie_mass / 2.0,
+        v.bogie_pitch_inertia / 2.0,
+        v.bogie_mass / 2.0,
+        v.bogie_pitch_inertia / 2.0,
+        v.wheelset_mass / 2.0,
+        v.wheelset_mass / 2.0,
+        v.wheelset_mass / 2.0,
+        v.wheelset_mass / 2.0,
+    ]
+}
+
+/// The secondary (car-bogie) and primary (bogie-wheelset) springs.
+fn suspension(v: &VehicleParams) -> [Spring; 6] {
+    let (lc, lt) = (v.bogie_semi_spacing, v.axle_semi_spacing);
+    let sec = |off: f64, bogie: usize| Spring {
+        up: (0, Some(1), off),
+        low: (bogie, Some(bogie + 1), 0.0),
+        k: v.secondary_stiffness,
+        c: v.secondary_damping,
+    };
+    let pri = |bogie: usize, off: f64, wheel: usize| Spring {
+        up: (bogie, Some(bogie + 1), off),
+        low: (WHEEL0 + wheel, None, 0.0),
+        k: v.primary_stiffness,
+        c: v.primary_damping,
+    };
+    [
+        sec(lc, 2),
+        sec(-lc, 4),
+        pri(2, lt, 0),
+        pri(2, -lt, 1),
+        pri(4, lt, 2),
+        pri(4, -lt, 3),
+    ]
 }
 
 /// Dot product with four independent partial sums (so that it vectorises); the summation

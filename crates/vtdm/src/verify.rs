@@ -136,237 +136,278 @@ pub fn run_all() -> Result<Report> {
     let mut rep = Report::new("vtdm");
     let paper = paper_variant();
     let w_ref = paper.vehicle.static_wheel_load();
-
-    // static_wheel_load: smooth rail, 0.36 km/h
-    {
-        let mut sc = short_variant(&paper, 0.5);
-        sc.irregularity = Default::default();
-        sc.run.speed_km_h = 0.36;
-        let (m, plan) = sc.build()?;
-        let st = run_stats(&m, &plan, 0.0, 0)?;
-        rep.push(Case::relative(
-            "static_wheel_load",
-            st.mean,
-            w_ref,
-            0.005,
-            "N",
-            "(Mc/8 + Mt/4 + Mw/2) g, Table A1 masses, g = 9.81 (statically determinate vehicle)",
-        ));
-    }
-    // hertz_compression_125kN: invert the coded contact law by bisection, compare with G P^(2/3)
-    {
-        let g = hertz_constant(paper.vehicle.wheel_radius);
-        let (mut lo, mut hi) = (0.0f64, 1e-2f64);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if hertz_force(mid, g) < 125e3 {
-                lo = mid
-            } else {
-                hi = mid
-            }
-        }
-        let reference = 4.57e-8 * 0.43f64.powf(-0.149) * 125e3f64.powf(2.0 / 3.0);
-        rep.push(Case::relative(
-            "hertz_compression_125kN",
-            0.5 * (lo + hi),
-            reference,
-            1e-6,
-            "m",
-            "closed form dz = G P^(2/3), G = 4.57e-8 R^-0.149, R = 0.43 m (issue: 1.2956e-4 m)",
-        ));
-    }
-    let (pm, _) = paper.build()?;
-    // rail_mode_frequency_k1/_k10: from the assembled stiffness and mass of the model
-    {
-        let (mdiag, _, k) = pm.assemble_linear();
-        let nd = pm.n_dofs();
-        let ei = pm.track.rail_youngs_modulus * pm.track.rail_inertia;
-        let l = pm.length;
-        for kk in [1usize, 10] {
-            // rail-only block (pads removed): K_kk minus the pad contributions
-            let mut kq = k[(kk - 1) * nd + (kk - 1)];
-            for i in 0..pm.n_sleepers() {
-                kq -= pm.sleepers.pad_k[i] * pm.phi[i * pm.n_modes + kk - 1].powi(2);
-            }
-            let f = (kq / mdiag[kk - 1]).sqrt() / (2.0 * PI);
-            let reference =
-                (kk * kk) as f64 * PI / (2.0 * l * l) * (ei / pm.track.rail_mass).sqrt();
-            rep.push(Case::relative(
-                &format!("rail_mode_frequency_k{kk}"),
-                f,
-                reference,
-                1e-9,
-                "Hz",
-                &format!("simply supported Euler-Bernoulli beam, f_k = k^2 pi/(2 l^2) sqrt(EI/m), l = {l} m"),
-            ));
-        }
-    }
-    // pad_only_*: static 100 kN over the middle sleeper, sleepers fixed
-    {
-        let mut sc = paper.clone();
-        sc.track.rail_inertia = 3.217e-5;
-        sc.track.rail_youngs_modulus = 2.14e11;
-        sc.track.pad_stiffness = 1.2e8;
-        let (m, _) = sc.build()?;
-        let x0 = m.sleepers.x[m.n_sleepers() / 2];
-        let (share, defl, mom) = pad_only_static(&m, x0, 1e5)?;
-        let d = beam_on_springs(2.14e11 * 3.217e-5, 1.2e8, 0.6, 1e5, 100);
-        let src = |what: &str, v: f64| {
-            format!(
-                "exact beam on discrete elastic supports (issue value); independent direct-stiffness \
-                 beam (dsm.rs) gives {what} = {v:.6e}; modal model {} modes, l = {} m",
-                m.n_modes, m.length
-            )
-        };
-        rep.push(Case::relative(
-            "pad_only_centre_share",
-            share,
-            0.48773,
-            0.02,
-            "-",
-            &src("share", d.centre_share),
-        ));
-        rep.push(Case::relative(
-            "pad_only_deflection",
-            defl,
-            4.0644e-4,
-            0.02,
-            "m",
-            &src("deflection", d.deflection),
-        ));
-        rep.push(Case::relative(
-            "pad_only_moment",
-            mom,
-            12566.0,
-            0.02,
-            "N m",
-            &src("moment", d.moment),
-        ));
-    }
-    // static_rail_deflection_series_support: the model's static state (four wheel loads, shear
-    // coupling off so each support is pad, ballast and subgrade in series) against the
-    // direct-stiffness beam on discrete springs of the series stiffness
-    {
-        let mut sc = paper.clone();
-        sc.irregularity = Default::default();
-        sc.track.shear_coupling = false;
-        let (m, _) = sc.build()?;
-        let x = m.static_state()?;
-        let xw = m.wheel_positions(0.0);
-        let q = &x[..m.n_modes];
-        let s = &m.sleepers;
-        let sup: Vec<(f64, f64)> = (0..m.n_sleepers())
-            .map(|i| {
-                let k = 1.0 / (1.0 / s.pad_k[i] + 1.0 / s.ballast_k[i] + 1.0 / s.subgrade_k[i]);
-                (s.x[i], k)
-            })
-            .collect();
-        let loads: Vec<(f64, f64)> = xw.iter().map(|&xj| (xj, w_ref)).collect();
-        let ei = m.track.rail_youngs_modulus * m.track.rail_inertia;
-        let dsm = crate::dsm::beam_on_springs_general(ei, &sup, &loads);
-        let model_mean = xw.iter().map(|&xj| m.rail_displacement(xj, q)).sum::<f64>() / 4.0;
-        let dsm_mean = dsm.iter().sum::<f64>() / 4.0;
-        rep.push(Case::relative(
-            "static_rail_deflection_series_support",
-            model_mean,
-            dsm_mean,
-            0.01,
-            "m",
-            &format!(
-                "independent direct-stiffness beam on {} springs of the series pad-ballast-subgrade \
-                 stiffness ({:.4e} N/m), four static wheel loads; mean rail deflection under the wheels",
-                m.n_sleepers(),
-                sup[0].1
-            ),
-        ));
-    }
-    // zhai_vs_newmark_peak_force: the paper's case, 0.3 s, dt = 1e-5 s with both integrators
-    {
-        let mut sc = short_variant(&paper, 0.3);
-        sc.run.dt = 1e-5;
-        let from = 0.0;
-        sc.run.integrator = Integrator::Zhai;
-        let (m, plan) = sc.build()?;
-        let a = run_stats(&m, &plan, from, 0)?;
-        sc.run.integrator = Integrator::Newmark;
-        let (m, plan) = sc.build()?;
-        let b = run_stats(&m, &plan, from, 0)?;
-        rep.push(Case::absolute(
-            "zhai_vs_newmark_peak_force",
-            (a.max - b.max).abs() / b.max,
-            0.0,
-            0.01,
-            "-",
-            &format!(
-                "implicit Newmark average acceleration (independent integrator, fixed-point contact): \
-                 peak {:.1} N (Zhai {:.1} N), 0.3 s of the paper case, dt = 1e-5 s",
-                b.max, a.max
-            ),
-        ));
-    }
-    // mode_count_convergence: N and 2N modes at the same step
-    {
-        let mut sc = short_variant(&paper, 0.5);
-        let (m1, _) = sc.build()?;
-        let n1 = m1.n_modes;
-        sc.track.mode_count = 2 * n1;
-        let (m2, plan2) = sc.build()?;
-        let mut p1 = plan2.clone();
-        p1.dt = plan2.dt;
-        let from = fade_end_time(&sc);
-        let a = run_stats(&m1, &p1, from, 0)?;
-        let b = run_stats(&m2, &plan2, from, 0)?;
-        rep.push(Case::absolute(
-            "mode_count_convergence",
-            (a.max - b.max).abs() / b.max,
-            0.0,
-            0.01,
-            "-",
-            &format!(
-                "peak wheel force with N = {n1} ({:.1} N) vs 2N = {} ({:.1} N) modes, dt = {:.2e} s, 0.5 s of the paper case",
-                a.max, 2 * n1, b.max, plan2.dt
-            ),
-        ));
-    }
-    // paper case: mean and max wheel force
-    {
-        let (m, plan) = paper.build()?;
-        let st = run_stats(&m, &plan, fade_end_time(&paper), 0)?;
-        rep.push(Case::relative(
-            "paper_case_mean_force",
-            st.mean,
-            w_ref,
-            0.02,
-            "N",
-            "static wheel load (Mc/8 + Mt/4 + Mw/2) g; paper Fig. 9 fluctuates about it",
-        ));
-        rep.push(Case::relative(
-            "paper_case_max_force",
-            st.max,
-            180e3,
-            0.12,
-            "N",
-            "paper Fig. 9 maximum about 180 kN (field 140.2 to 180.3 kN, Fig. 16); irregularity in scenarios/vtdm/paper-hxd1.toml",
-        ));
-    }
-    // hanging_sleeper_gap_effect
-    {
-        let (ratio, a, b) = hanging_case(&paper)?;
-        let mut c = Case::absolute(
-            "hanging_sleeper_gap_effect",
-            ratio,
-            1.0,
-            f64::INFINITY,
-            "-",
-            &format!(
-                "peak sleeper displacement with a 1 mm gap ({b:.4e} m) / without ({a:.4e} m); pass = value > 1"
-            ),
-        );
-        c.rel_error = ratio - 1.0;
-        c.tolerance = 0.0;
-        c.pass = ratio > 1.0;
+    let cases = [
+        static_wheel_load(&paper, w_ref)?,
+        hertz_compression(&paper)?,
+        rail_mode_frequencies(&paper)?,
+        pad_only(&paper)?,
+        static_rail_deflection(&paper, w_ref)?,
+        zhai_vs_newmark(&paper)?,
+        mode_count_convergence(&paper)?,
+        paper_case_forces(&paper, w_ref)?,
+        hanging_sleeper(&paper)?,
+    ];
+    for c in cases.into_iter().flatten() {
         rep.push(c);
     }
+    Ok(rep)
+}
+
+/// static_wheel_load: smooth rail, 0.36 km/h
+fn static_wheel_load(paper: &Scenario, w_ref: f64) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let mut sc = short_variant(paper, 0.5);
+    sc.irregularity = Default::default();
+    sc.run.speed_km_h = 0.36;
+    let (m, plan) = sc.build()?;
+    let st = run_stats(&m, &plan, 0.0, 0)?;
+    rep.push(Case::relative(
+        "static_wheel_load",
+        st.mean,
+        w_ref,
+        0.005,
+        "N",
+        "(Mc/8 + Mt/4 + Mw/2) g, Table A1 masses, g = 9.81 (statically determinate vehicle)",
+    ));
+    Ok(rep)
+}
+
+/// hertz_compression_125kN: invert the coded contact law by bisection, compare with G P^(2/3)
+fn hertz_compression(paper: &Scenario) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let g = hertz_constant(paper.vehicle.wheel_radius);
+    let (mut lo, mut hi) = (0.0f64, 1e-2f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if hertz_force(mid, g) < 125e3 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let reference = 4.57e-8 * 0.43f64.powf(-0.149) * 125e3f64.powf(2.0 / 3.0);
+    rep.push(Case::relative(
+        "hertz_compression_125kN",
+        0.5 * (lo + hi),
+        reference,
+        1e-6,
+        "m",
+        "closed form dz = G P^(2/3), G = 4.57e-8 R^-0.149, R = 0.43 m (issue: 1.2956e-4 m)",
+    ));
+    Ok(rep)
+}
+
+/// rail_mode_frequency_k1/_k10: from the assembled stiffness and mass of the model
+fn rail_mode_frequencies(paper: &Scenario) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let (pm, _) = paper.build()?;
+    let (mdiag, _, k) = pm.assemble_linear();
+    let nd = pm.n_dofs();
+    let ei = pm.track.rail_youngs_modulus * pm.track.rail_inertia;
+    let l = pm.length;
+    for kk in [1usize, 10] {
+        // rail-only block (pads removed): K_kk minus the pad contributions
+        let mut kq = k[(kk - 1) * nd + (kk - 1)];
+        for i in 0..pm.n_sleepers() {
+            kq -= pm.sleepers.pad_k[i] * pm.phi[i * pm.n_modes + kk - 1].powi(2);
+        }
+        let f = (kq / mdiag[kk - 1]).sqrt() / (2.0 * PI);
+        let reference = (kk * kk) as f64 * PI / (2.0 * l * l) * (ei / pm.track.rail_mass).sqrt();
+        rep.push(Case::relative(
+            &format!("rail_mode_frequency_k{kk}"),
+            f,
+            reference,
+            1e-9,
+            "Hz",
+            &format!(
+                "simply supported Euler-Bernoulli beam, f_k = k^2 pi/(2 l^2) sqrt(EI/m), l = {l} m"
+            ),
+        ));
+    }
+    Ok(rep)
+}
+
+/// pad_only_*: static 100 kN over the middle sleeper, sleepers fixed
+fn pad_only(paper: &Scenario) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let mut sc = paper.clone();
+    sc.track.rail_inertia = 3.217e-5;
+    sc.track.rail_youngs_modulus = 2.14e11;
+    sc.track.pad_stiffness = 1.2e8;
+    let (m, _) = sc.build()?;
+    let x0 = m.sleepers.x[m.n_sleepers() / 2];
+    let (share, defl, mom) = pad_only_static(&m, x0, 1e5)?;
+    let d = beam_on_springs(2.14e11 * 3.217e-5, 1.2e8, 0.6, 1e5, 100);
+    let src = |what: &str, v: f64| {
+        format!(
+            "exact beam on discrete elastic supports (issue value); independent direct-stiffness \
+             beam (dsm.rs) gives {what} = {v:.6e}; modal model {} modes, l = {} m",
+            m.n_modes, m.length
+        )
+    };
+    rep.push(Case::relative(
+        "pad_only_centre_share",
+        share,
+        0.48773,
+        0.02,
+        "-",
+        &src("share", d.centre_share),
+    ));
+    rep.push(Case::relative(
+        "pad_only_deflection",
+        defl,
+        4.0644e-4,
+        0.02,
+        "m",
+        &src("deflection", d.deflection),
+    ));
+    rep.push(Case::relative(
+        "pad_only_moment",
+        mom,
+        12566.0,
+        0.02,
+        "N m",
+        &src("moment", d.moment),
+    ));
+    Ok(rep)
+}
+
+/// static_rail_deflection_series_support: the model's static state (four wheel loads, shear
+/// coupling off so each support is pad, ballast and subgrade in series) against the
+/// direct-stiffness beam on discrete springs of the series stiffness
+fn static_rail_deflection(paper: &Scenario, w_ref: f64) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let mut sc = paper.clone();
+    sc.irregularity = Default::default();
+    sc.track.shear_coupling = false;
+    let (m, _) = sc.build()?;
+    let x = m.static_state()?;
+    let xw = m.wheel_positions(0.0);
+    let q = &x[..m.n_modes];
+    let s = &m.sleepers;
+    let sup: Vec<(f64, f64)> = (0..m.n_sleepers())
+        .map(|i| {
+            let k = 1.0 / (1.0 / s.pad_k[i] + 1.0 / s.ballast_k[i] + 1.0 / s.subgrade_k[i]);
+            (s.x[i], k)
+        })
+        .collect();
+    let loads: Vec<(f64, f64)> = xw.iter().map(|&xj| (xj, w_ref)).collect();
+    let ei = m.track.rail_youngs_modulus * m.track.rail_inertia;
+    let dsm = crate::dsm::beam_on_springs_general(ei, &sup, &loads);
+    let model_mean = xw.iter().map(|&xj| m.rail_displacement(xj, q)).sum::<f64>() / 4.0;
+    let dsm_mean = dsm.iter().sum::<f64>() / 4.0;
+    rep.push(Case::relative(
+        "static_rail_deflection_series_support",
+        model_mean,
+        dsm_mean,
+        0.01,
+        "m",
+        &format!(
+            "independent direct-stiffness beam on {} springs of the series pad-ballast-subgrade \
+             stiffness ({:.4e} N/m), four static wheel loads; mean rail deflection under the wheels",
+            m.n_sleepers(),
+            sup[0].1
+        ),
+    ));
+    Ok(rep)
+}
+
+/// zhai_vs_newmark_peak_force: the paper's case, 0.3 s, dt = 1e-5 s with both integrators
+fn zhai_vs_newmark(paper: &Scenario) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let mut sc = short_variant(paper, 0.3);
+    sc.run.dt = 1e-5;
+    let from = 0.0;
+    sc.run.integrator = Integrator::Zhai;
+    let (m, plan) = sc.build()?;
+    let a = run_stats(&m, &plan, from, 0)?;
+    sc.run.integrator = Integrator::Newmark;
+    let (m, plan) = sc.build()?;
+    let b = run_stats(&m, &plan, from, 0)?;
+    rep.push(Case::absolute(
+        "zhai_vs_newmark_peak_force",
+        (a.max - b.max).abs() / b.max,
+        0.0,
+        0.01,
+        "-",
+        &format!(
+            "implicit Newmark average acceleration (independent integrator, fixed-point contact): \
+             peak {:.1} N (Zhai {:.1} N), 0.3 s of the paper case, dt = 1e-5 s",
+            b.max, a.max
+        ),
+    ));
+    Ok(rep)
+}
+
+/// mode_count_convergence: N and 2N modes at the same step
+fn mode_count_convergence(paper: &Scenario) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let mut sc = short_variant(paper, 0.5);
+    let (m1, _) = sc.build()?;
+    let n1 = m1.n_modes;
+    sc.track.mode_count = 2 * n1;
+    let (m2, plan2) = sc.build()?;
+    let mut p1 = plan2.clone();
+    p1.dt = plan2.dt;
+    let from = fade_end_time(&sc);
+    let a = run_stats(&m1, &p1, from, 0)?;
+    let b = run_stats(&m2, &plan2, from, 0)?;
+    rep.push(Case::absolute(
+        "mode_count_convergence",
+        (a.max - b.max).abs() / b.max,
+        0.0,
+        0.01,
+        "-",
+        &format!(
+            "peak wheel force with N = {n1} ({:.1} N) vs 2N = {} ({:.1} N) modes, dt = {:.2e} s, 0.5 s of the paper case",
+            a.max, 2 * n1, b.max, plan2.dt
+        ),
+    ));
+    Ok(rep)
+}
+
+/// paper case: mean and max wheel force
+fn paper_case_forces(paper: &Scenario, w_ref: f64) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let (m, plan) = paper.build()?;
+    let st = run_stats(&m, &plan, fade_end_time(paper), 0)?;
+    rep.push(Case::relative(
+        "paper_case_mean_force",
+        st.mean,
+        w_ref,
+        0.02,
+        "N",
+        "static wheel load (Mc/8 + Mt/4 + Mw/2) g; paper Fig. 9 fluctuates about it",
+    ));
+    rep.push(Case::relative(
+        "paper_case_max_force",
+        st.max,
+        180e3,
+        0.12,
+        "N",
+        "paper Fig. 9 maximum about 180 kN (field 140.2 to 180.3 kN, Fig. 16); irregularity in scenarios/vtdm/paper-hxd1.toml",
+    ));
+    Ok(rep)
+}
+
+/// hanging_sleeper_gap_effect
+fn hanging_sleeper(paper: &Scenario) -> Result<Vec<Case>> {
+    let mut rep = Vec::new();
+    let (ratio, a, b) = hanging_case(paper)?;
+    let mut c = Case::absolute(
+        "hanging_sleeper_gap_effect",
+        ratio,
+        1.0,
+        f64::INFINITY,
+        "-",
+        &format!(
+            "peak sleeper displacement with a 1 mm gap ({b:.4e} m) / without ({a:.4e} m); pass = value > 1"
+        ),
+    );
+    c.rel_error = ratio - 1.0;
+    c.tolerance = 0.0;
+    c.pass = ratio > 1.0;
+    rep.push(c);
     Ok(rep)
 }
 
