@@ -1005,34 +1005,8 @@ fn ratio_peak(ctx: &Context, pred: &[Vec<f64>], c: usize, fmin: f64, fmax: f64) 
 fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -> Vec<Candidate> {
     let rec = ctx.rec;
     let sp = ctx.sc.track.sleeper_spacing;
-    let ns = if ctx.sc.track.sleeper_count > 0 {
-        ctx.sc.track.sleeper_count
-    } else {
-        1000
-    };
     let mut out = Vec::new();
-    // sleepers near the sensors with significant low-band residual (else all sensors)
-    let mut sl: Vec<usize> = Vec::new();
-    for s in &rec.sensors {
-        let i = ((s.position_m / sp) - 0.5).round() as isize;
-        for d in -1..=1 {
-            let k = i + d;
-            if k >= 0 && (k as usize) < ns && !sl.contains(&(k as usize)) {
-                sl.push(k as usize);
-            }
-        }
-    }
-    sl.sort();
-    // two gaps a factor 3 apart: a sleeper whose gap is smaller than the rail's deflection
-    // under a wheel (about 1 mm here) closes under load and acts much like a soft support,
-    // one with a larger gap stays hanging; the signature differs between the two regimes
-    for &i in &sl {
-        for gap_m in [0.5e-3, 1.5e-3] {
-            out.push(Candidate {
-                mech: Mechanism::HangingSleeper { sleeper: i, gap_m },
-            });
-        }
-    }
+    sleeper_candidates(ctx, &mut out);
     let xs: Vec<f64> = {
         let mut v: Vec<f64> = rec.sensors.iter().map(|s| s.position_m).collect();
         v.sort_by(|a, b| a.total_cmp(b));
@@ -1050,7 +1024,72 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             });
         }
     }
-    // wheel flat: the largest high-band residual peak inside each wheel's passage window
+    wheel_flat_candidates(ctx, pred, gains, &mut out);
+    corrugation_candidates(ctx, pred, gains, &mut out);
+    out.push(dipped_joint_candidate(ctx, pred, gains));
+    for f in [0.6, 1.6] {
+        out.push(Candidate {
+            mech: Mechanism::PadStiffness { factor: f },
+        });
+    }
+    for f in [0.4, 2.5] {
+        out.push(Candidate {
+            mech: Mechanism::BallastDamping { factor: f },
+        });
+    }
+    sensor_resonance_candidates(ctx, pred, cells, &mut out);
+    for n in [6.0, 10.0, 14.0] {
+        out.push(Candidate {
+            mech: Mechanism::RailEndConstraint {
+                model_length_m: n * sp,
+            },
+        });
+    }
+    let _ = held_sleepers;
+    out
+}
+
+/// Hanging sleepers near the sensors, at two gaps a factor 3 apart: a sleeper whose gap is
+/// smaller than the rail's deflection under a wheel (about 1 mm here) closes under load and
+/// acts much like a soft support, one with a larger gap stays hanging; the signature differs
+/// between the two regimes.
+fn sleeper_candidates(ctx: &Context, out: &mut Vec<Candidate>) {
+    let rec = ctx.rec;
+    let sp = ctx.sc.track.sleeper_spacing;
+    let ns = if ctx.sc.track.sleeper_count > 0 {
+        ctx.sc.track.sleeper_count
+    } else {
+        1000
+    };
+    // sleepers near the sensors with significant low-band residual (else all sensors)
+    let mut sl: Vec<usize> = Vec::new();
+    for s in &rec.sensors {
+        let i = ((s.position_m / sp) - 0.5).round() as isize;
+        for d in -1..=1 {
+            let k = i + d;
+            if k >= 0 && (k as usize) < ns && !sl.contains(&(k as usize)) {
+                sl.push(k as usize);
+            }
+        }
+    }
+    sl.sort();
+    for &i in &sl {
+        for gap_m in [0.5e-3, 1.5e-3] {
+            out.push(Candidate {
+                mech: Mechanism::HangingSleeper { sleeper: i, gap_m },
+            });
+        }
+    }
+}
+
+/// Wheel flats: the largest high-band residual peak inside each wheel's passage window.
+fn wheel_flat_candidates(
+    ctx: &Context,
+    pred: &[Vec<f64>],
+    gains: &[f64],
+    out: &mut Vec<Candidate>,
+) {
+    let rec = ctx.rec;
     let circ = 2.0 * PI * ctx.sc.vehicle.wheel_radius;
     for j in 0..4 {
         let mut best = (0.0, f64::NAN);
@@ -1092,8 +1131,17 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             });
         }
     }
-    // corrugation: every axle rolls over the same rail near the sensor, so the residual line
-    // is coherent across the axle windows when each is referenced to its own passage time
+}
+
+/// Corrugation: every axle rolls over the same rail near the sensor, so the residual line is
+/// coherent across the axle windows when each is referenced to its own passage time.
+fn corrugation_candidates(
+    ctx: &Context,
+    pred: &[Vec<f64>],
+    gains: &[f64],
+    out: &mut Vec<Candidate>,
+) {
+    let rec = ctx.rec;
     let mut line = (0.0, 0.0);
     for (c, s) in rec.sensors.iter().enumerate() {
         if s.quantity != crate::sensors::Quantity::RailAcceleration {
@@ -1125,64 +1173,65 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             });
         }
     }
-    // dipped joint: where the four axles' residual bursts line up
-    {
-        let mut env: Vec<(f64, f64)> = Vec::new();
-        for (c, s) in rec.sensors.iter().enumerate() {
-            let col = &rec.columns[c];
-            let (i0, i1) = ctx.range[c];
-            let mut acc = vec![0.0; 0];
-            for i in i0..i1 {
-                acc.push(((col.y[i] - gains[c] * pred[c][i - i0]) / ctx.sigma[c]).powi(2));
-            }
-            let _ = s;
-            // 20 ms bins
-            let b = (0.02 * rec.sensors[c].sampling_rate_hz) as usize;
-            for k in (0..acc.len()).step_by(b.max(1)) {
-                let e: f64 = acc[k..(k + b).min(acc.len())].iter().sum::<f64>() / b as f64;
-                env.push((col.t[i0 + k], e));
-            }
+}
+
+/// A dipped joint where the four axles' residual bursts line up.
+fn dipped_joint_candidate(ctx: &Context, pred: &[Vec<f64>], gains: &[f64]) -> Candidate {
+    let rec = ctx.rec;
+    let mut env: Vec<(f64, f64)> = Vec::new();
+    for (c, s) in rec.sensors.iter().enumerate() {
+        let col = &rec.columns[c];
+        let (i0, i1) = ctx.range[c];
+        let mut acc = vec![0.0; 0];
+        for i in i0..i1 {
+            acc.push(((col.y[i] - gains[c] * pred[c][i - i0]) / ctx.sigma[c]).powi(2));
         }
-        let score = |x: f64| -> f64 {
-            (0..4)
-                .map(|j| {
-                    let t = ctx.pass_time(j, x);
-                    env.iter()
-                        .filter(|(te, _)| (te - t).abs() < 0.02)
-                        .map(|(_, e)| e.ln_1p())
-                        .sum::<f64>()
-                })
-                .sum()
-        };
-        let c0 = site_centre(&rec.sensors);
-        let mut best = (f64::NEG_INFINITY, c0);
-        let mut x = c0 - 4.0;
-        while x <= c0 + 4.0 {
-            let s = score(x);
-            if s > best.0 {
-                best = (s, x);
-            }
-            x += 0.1;
+        let _ = s;
+        // 20 ms bins
+        let b = (0.02 * rec.sensors[c].sampling_rate_hz) as usize;
+        for k in (0..acc.len()).step_by(b.max(1)) {
+            let e: f64 = acc[k..(k + b).min(acc.len())].iter().sum::<f64>() / b as f64;
+            env.push((col.t[i0 + k], e));
         }
-        out.push(Candidate {
-            mech: Mechanism::DippedJoint {
-                x_m: best.1,
-                depth_m: 1.0e-3,
-                length_m: 0.6,
-            },
-        });
     }
-    for f in [0.6, 1.6] {
-        out.push(Candidate {
-            mech: Mechanism::PadStiffness { factor: f },
-        });
+    let score = |x: f64| -> f64 {
+        (0..4)
+            .map(|j| {
+                let t = ctx.pass_time(j, x);
+                env.iter()
+                    .filter(|(te, _)| (te - t).abs() < 0.02)
+                    .map(|(_, e)| e.ln_1p())
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    let c0 = site_centre(&rec.sensors);
+    let mut best = (f64::NEG_INFINITY, c0);
+    let mut x = c0 - 4.0;
+    while x <= c0 + 4.0 {
+        let s = score(x);
+        if s > best.0 {
+            best = (s, x);
+        }
+        x += 0.1;
     }
-    for f in [0.4, 2.5] {
-        out.push(Candidate {
-            mech: Mechanism::BallastDamping { factor: f },
-        });
+    Candidate {
+        mech: Mechanism::DippedJoint {
+            x_m: best.1,
+            depth_m: 1.0e-3,
+            length_m: 0.6,
+        },
     }
-    // sensor resonance: per sensor with significant cells, the residual/prediction peak
+}
+
+/// Sensor resonances: per sensor with significant cells, the residual/prediction peak.
+fn sensor_resonance_candidates(
+    ctx: &Context,
+    pred: &[Vec<f64>],
+    cells: &[Cell],
+    out: &mut Vec<Candidate>,
+) {
+    let rec = ctx.rec;
     for (c, s) in rec.sensors.iter().enumerate() {
         if !cells.iter().any(|x| x.significant && x.sensor == s.name) {
             continue;
@@ -1205,15 +1254,6 @@ fn candidates(ctx: &Context, pred: &[Vec<f64>], gains: &[f64], cells: &[Cell]) -
             });
         }
     }
-    for n in [6.0, 10.0, 14.0] {
-        out.push(Candidate {
-            mech: Mechanism::RailEndConstraint {
-                model_length_m: n * sp,
-            },
-        });
-    }
-    let _ = held_sleepers;
-    out
 }
 
 /// Signature match of a probe: the fraction of the residual energy that the best multiple
@@ -1414,109 +1454,10 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
     let mut hyps: Vec<Hypothesis> = Vec::new();
     if !mismatches.is_empty() {
         let cands = candidates(&ctx, &base, &g0, &cells);
-        let probes: Vec<Result<(f64, f64, Mechanism)>> = cands
-            .par_iter()
-            .map(|c| {
-                let p = ctx.predict(&c.mech)?;
-                let lag = match c.mech {
-                    Mechanism::WheelFlat { .. } => Some((0.012, 5e-5)),
-                    Mechanism::DippedJoint { .. } => Some((0.03, 1e-4)),
-                    Mechanism::Corrugation { wavelength_m, .. } => {
-                        Some((0.5 * wavelength_m / ctx.speed, 2e-5))
-                    }
-                    _ => None,
-                };
-                Ok(match lag {
-                    Some((ml, st)) => {
-                        let (s, a, l) = signature_lag(&ctx, &base, &g0, &p, ml, st);
-                        (s, a, shifted(&c.mech, l * ctx.speed))
-                    }
-                    None => {
-                        let (s, a) = signature(&ctx, &base, &g0, &p);
-                        (s, a, c.mech.clone())
-                    }
-                })
-            })
-            .collect();
+        let all = probe_candidates(&ctx, &base, &g0, &cands)?;
         runs += cands.len();
-        // the probes by signature score; kept per mechanism: the best one, except for the
-        // index parameters the signature cannot tell apart reliably: the two best sleepers of
-        // a hanging sleeper (neighbours give nearly the same change) and one per sensor for a
-        // sensor resonance (no forward run needed)
-        let mut all: Vec<(Mechanism, f64, f64)> = Vec::new();
-        for p in probes {
-            let (s, a, m) = p?;
-            if std::env::var("DIAGNOSE_DEBUG").is_ok() {
-                eprintln!("probe {:?} score {s:.4} alpha {a:.3}", m);
-            }
-            all.push((m, s, a));
-        }
-        all.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let mut best: Vec<(Mechanism, f64, f64, usize)> = Vec::new();
-        let mut names: Vec<&'static str> = Vec::new();
-        for (m, s, a) in all {
-            let same: Vec<&Mechanism> = best
-                .iter()
-                .filter(|b| b.0.name() == m.name())
-                .map(|b| &b.0)
-                .collect();
-            let keep = match &m {
-                Mechanism::HangingSleeper { sleeper, .. } => {
-                    same.len() < 2
-                        && !same.iter().any(|o| {
-                            matches!(o, Mechanism::HangingSleeper { sleeper: k, .. } if k == sleeper)
-                        })
-                }
-                Mechanism::SensorResonance { sensor, .. } => !same.iter().any(|o| {
-                    matches!(o, Mechanism::SensorResonance { sensor: k, .. } if k == sensor)
-                }),
-                _ => same.is_empty(),
-            };
-            if keep {
-                if !names.contains(&m.name()) {
-                    names.push(m.name());
-                }
-                let rank = names.iter().position(|n| *n == m.name()).unwrap_or(0);
-                best.push((m, s, a, rank));
-            }
-        }
-        let fitted: Vec<Result<Hypothesis>> = best
-            .par_iter()
-            .map(|(m, score, alpha, rank)| {
-                let rank = *rank;
-                let (score, alpha) = (*score, *alpha);
-                let mech0 = m.clone();
-                // a sensor resonance needs no forward run: always fitted
-                let cheap = matches!(mech0, Mechanism::SensorResonance { .. });
-                if rank >= FIT_TOP && !cheap {
-                    // ranked out: reported with its probe only
-                    return Ok(Hypothesis {
-                        mechanism: mech0.name().into(),
-                        params: mech0.params(),
-                        misfit_before: m0,
-                        misfit_after: f64::NAN,
-                        information_criterion: f64::NAN,
-                        signature_score: score,
-                        evaluations: 0,
-                        mech: mech0,
-                        anchor: ctx.offset,
-                    });
-                }
-                let (mech, m, mw, evals, anchor) = fit(&ctx, &mech0, alpha)?;
-                Ok(Hypothesis {
-                    mechanism: mech.name().into(),
-                    params: mech.params(),
-                    misfit_before: m0,
-                    misfit_after: m,
-                    information_criterion: ic(mw, mech.n_params()),
-                    signature_score: score,
-                    evaluations: evals,
-                    mech,
-                    anchor,
-                })
-            })
-            .collect();
-        for h in fitted {
+        let best = best_per_mechanism(all);
+        for h in fit_hypotheses(&ctx, &best, m0, &ic) {
             let h = h?;
             if !matches!(h.mech, Mechanism::SensorResonance { .. }) {
                 runs += h.evaluations;
@@ -1524,11 +1465,176 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
             hyps.push(h);
         }
     }
-    // Refinement: the fits ran at RUN resolution with the baseline's correction, which does
-    // not hold a mechanism's own discretisation error (a wheel flat's impacts, a stiffer pad's
-    // higher modes). The best REFINE_TOP fitted hypotheses with forward runs are evaluated
-    // once more at the REFERENCE resolution, the level the baseline and the sensor-resonance
-    // hypotheses are at already, and ranked on those misfits.
+    runs += refine(&ctx, &mut hyps, &ic)?;
+    let mut verdict = (Mechanism::None, m0, none_ic);
+    let mut anchor = ctx.offset;
+    for h in &hyps {
+        if h.information_criterion.is_finite() && h.information_criterion < verdict.2 {
+            verdict = (h.mech.clone(), h.misfit_after, h.information_criterion);
+            anchor = h.anchor;
+        }
+    }
+    rank_by_criterion(&mut hyps);
+    let explained_pred = match verdict.0 {
+        Mechanism::None | Mechanism::SensorResonance { .. } => ctx.predict(&verdict.0)?,
+        _ => ctx.predict_at(&verdict.0, &REFERENCE, anchor)?,
+    };
+    Ok(Diagnosis {
+        verdict: Verdict {
+            mechanism: verdict.0.name().into(),
+            params: verdict.0.params(),
+        },
+        mismatches,
+        hypotheses: hyps,
+        misfit_before: m0,
+        misfit_after: verdict.1,
+        speed_km_h: ctx.speed * 3.6,
+        time_offset_s: ctx.offset,
+        noise_misfit: noise,
+        model_floor: floor,
+        effective_samples: n_eff,
+        cells,
+        forward_runs: runs,
+        explained_pred,
+        base_pred: base,
+        ranges: ctx.range.clone(),
+    })
+}
+
+/// Probes every candidate: one forward run each, scored by its signature (with the lag a
+/// localised mechanism may need to line up); returns (mechanism, score, alpha), best first.
+fn probe_candidates(
+    ctx: &Context,
+    base: &[Vec<f64>],
+    g0: &[f64],
+    cands: &[Candidate],
+) -> Result<Vec<(Mechanism, f64, f64)>> {
+    let probes: Vec<Result<(f64, f64, Mechanism)>> = cands
+        .par_iter()
+        .map(|c| {
+            let p = ctx.predict(&c.mech)?;
+            let lag = match c.mech {
+                Mechanism::WheelFlat { .. } => Some((0.012, 5e-5)),
+                Mechanism::DippedJoint { .. } => Some((0.03, 1e-4)),
+                Mechanism::Corrugation { wavelength_m, .. } => {
+                    Some((0.5 * wavelength_m / ctx.speed, 2e-5))
+                }
+                _ => None,
+            };
+            Ok(match lag {
+                Some((ml, st)) => {
+                    let (s, a, l) = signature_lag(ctx, base, g0, &p, ml, st);
+                    (s, a, shifted(&c.mech, l * ctx.speed))
+                }
+                None => {
+                    let (s, a) = signature(ctx, base, g0, &p);
+                    (s, a, c.mech.clone())
+                }
+            })
+        })
+        .collect();
+    let mut all: Vec<(Mechanism, f64, f64)> = Vec::new();
+    for p in probes {
+        let (s, a, m) = p?;
+        if std::env::var("DIAGNOSE_DEBUG").is_ok() {
+            eprintln!("probe {:?} score {s:.4} alpha {a:.3}", m);
+        }
+        all.push((m, s, a));
+    }
+    all.sort_by(|a, b| b.1.total_cmp(&a.1));
+    Ok(all)
+}
+
+/// The probes kept per mechanism: the best one, except for the index parameters the signature
+/// cannot tell apart reliably: the two best sleepers of a hanging sleeper (neighbours give
+/// nearly the same change) and one per sensor for a sensor resonance (no forward run needed).
+/// Each comes with the rank of its mechanism.
+fn best_per_mechanism(all: Vec<(Mechanism, f64, f64)>) -> Vec<(Mechanism, f64, f64, usize)> {
+    let mut best: Vec<(Mechanism, f64, f64, usize)> = Vec::new();
+    let mut names: Vec<&'static str> = Vec::new();
+    for (m, s, a) in all {
+        let same: Vec<&Mechanism> = best
+            .iter()
+            .filter(|b| b.0.name() == m.name())
+            .map(|b| &b.0)
+            .collect();
+        let keep = match &m {
+            Mechanism::HangingSleeper { sleeper, .. } => same.len() < 2
+                && !same.iter().any(
+                    |o| matches!(o, Mechanism::HangingSleeper { sleeper: k, .. } if k == sleeper),
+                ),
+            Mechanism::SensorResonance { sensor, .. } => !same
+                .iter()
+                .any(|o| matches!(o, Mechanism::SensorResonance { sensor: k, .. } if k == sensor)),
+            _ => same.is_empty(),
+        };
+        if keep {
+            if !names.contains(&m.name()) {
+                names.push(m.name());
+            }
+            let rank = names.iter().position(|n| *n == m.name()).unwrap_or(0);
+            best.push((m, s, a, rank));
+        }
+    }
+    best
+}
+
+/// Fits the kept probes whose mechanism ranks within FIT_TOP (and every sensor resonance, which
+/// needs no forward run); the others are reported with their probe only.
+fn fit_hypotheses(
+    ctx: &Context,
+    best: &[(Mechanism, f64, f64, usize)],
+    m0: f64,
+    ic: &(dyn Fn(f64, usize) -> f64 + Sync),
+) -> Vec<Result<Hypothesis>> {
+    best.par_iter()
+        .map(|(m, score, alpha, rank)| {
+            let rank = *rank;
+            let (score, alpha) = (*score, *alpha);
+            let mech0 = m.clone();
+            // a sensor resonance needs no forward run: always fitted
+            let cheap = matches!(mech0, Mechanism::SensorResonance { .. });
+            if rank >= FIT_TOP && !cheap {
+                // ranked out: reported with its probe only
+                return Ok(Hypothesis {
+                    mechanism: mech0.name().into(),
+                    params: mech0.params(),
+                    misfit_before: m0,
+                    misfit_after: f64::NAN,
+                    information_criterion: f64::NAN,
+                    signature_score: score,
+                    evaluations: 0,
+                    mech: mech0,
+                    anchor: ctx.offset,
+                });
+            }
+            let (mech, m, mw, evals, anchor) = fit(ctx, &mech0, alpha)?;
+            Ok(Hypothesis {
+                mechanism: mech.name().into(),
+                params: mech.params(),
+                misfit_before: m0,
+                misfit_after: m,
+                information_criterion: ic(mw, mech.n_params()),
+                signature_score: score,
+                evaluations: evals,
+                mech,
+                anchor,
+            })
+        })
+        .collect()
+}
+
+/// Refinement: the fits ran at RUN resolution with the baseline's correction, which does
+/// not hold a mechanism's own discretisation error (a wheel flat's impacts, a stiffer pad's
+/// higher modes). The best REFINE_TOP fitted hypotheses with forward runs are evaluated
+/// once more at the REFERENCE resolution, the level the baseline and the sensor-resonance
+/// hypotheses are at already, and ranked on those misfits. Returns the forward runs made.
+fn refine(
+    ctx: &Context,
+    hyps: &mut [Hypothesis],
+    ic: &(dyn Fn(f64, usize) -> f64 + Sync),
+) -> Result<usize> {
+    let mut runs = 0;
     let mut order: Vec<usize> = (0..hyps.len())
         .filter(|&i| {
             hyps[i].information_criterion.is_finite()
@@ -1561,14 +1667,11 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
         hyps[i].evaluations += 1;
         runs += 1;
     }
-    let mut verdict = (Mechanism::None, m0, none_ic);
-    let mut anchor = ctx.offset;
-    for h in &hyps {
-        if h.information_criterion.is_finite() && h.information_criterion < verdict.2 {
-            verdict = (h.mech.clone(), h.misfit_after, h.information_criterion);
-            anchor = h.anchor;
-        }
-    }
+    Ok(runs)
+}
+
+/// Sorts the hypotheses by information criterion, those without one last.
+fn rank_by_criterion(hyps: &mut [Hypothesis]) {
     hyps.sort_by(|a, b| {
         let ka = if a.information_criterion.is_finite() {
             a.information_criterion
@@ -1582,30 +1685,6 @@ pub fn diagnose(sc: &Scenario, rec: &Recording) -> Result<Diagnosis> {
         };
         ka.total_cmp(&kb)
     });
-    let explained_pred = match verdict.0 {
-        Mechanism::None | Mechanism::SensorResonance { .. } => ctx.predict(&verdict.0)?,
-        _ => ctx.predict_at(&verdict.0, &REFERENCE, anchor)?,
-    };
-    Ok(Diagnosis {
-        verdict: Verdict {
-            mechanism: verdict.0.name().into(),
-            params: verdict.0.params(),
-        },
-        mismatches,
-        hypotheses: hyps,
-        misfit_before: m0,
-        misfit_after: verdict.1,
-        speed_km_h: ctx.speed * 3.6,
-        time_offset_s: ctx.offset,
-        noise_misfit: noise,
-        model_floor: floor,
-        effective_samples: n_eff,
-        cells,
-        forward_runs: runs,
-        explained_pred,
-        base_pred: base,
-        ranges: ctx.range.clone(),
-    })
 }
 
 /// Fits one mechanism from its probe: Nelder-Mead over its continuous parameters, or

@@ -7,7 +7,7 @@ use crate::sensors::{Filter, Quantity, SensorSpec};
 use crate::{DiagError, Result};
 use vtdm::output::Probes;
 use vtdm::scenario::Sensor;
-use vtdm::{Defect, Layer, Scenario};
+use vtdm::{Defect, Layer, Model, Scenario};
 
 /// How finely the vehicle-track model is run.
 #[derive(Debug, Clone, Copy)]
@@ -114,6 +114,68 @@ pub fn simulate(
     } else {
         sc.build()?.0.length
     };
+    add_defect(&mut sc, mech, length)?;
+    let (mut model, plan) = sc.build()?;
+    modify_sleepers(&mut model, mech, spacing, sensors);
+    let limit = vtdm::integrate::zhai_stable_step(&model);
+    let dt0 = plan.dt.min(0.95 * limit) * fid.dt_factor;
+    let every = ((fid.output_interval / dt0).ceil() as usize).max(1);
+    let dt = fid.output_interval / every as f64;
+    let steps = (sc.run.duration / dt).round() as usize;
+    // probes at the distinct sensor positions
+    let (pos, which) = probe_positions(sensors, length)?;
+    let vs: Vec<Sensor> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| Sensor {
+            name: format!("p{i}"),
+            position: p,
+        })
+        .collect();
+    let mut probes = Probes::new(&model, &vs);
+    let py = &model.track.pyramid;
+    let t = py.spread_angle_deg.to_radians().tan();
+    let area = spacing * (py.support_length + 2.0 * py.thickness * t);
+    let mut raw: Vec<Vec<f64>> = sensors
+        .iter()
+        .map(|_| Vec::with_capacity(steps / every + 2))
+        .collect();
+    let wheel_x0 = model.wheel_positions(0.0);
+    {
+        let model_ref = &model;
+        let mut obs = |smp: &vtdm::Sample| -> vtdm::error::Result<()> {
+            let row = probes.row(model_ref, smp);
+            for (c, sp) in sensors.iter().enumerate() {
+                let b = 8 + 10 * which[c];
+                let v = match sp.quantity {
+                    Quantity::WheelForce => (0..4)
+                        .map(|j| row[j] * gauge_weight(row[4 + j] - sp.position_m))
+                        .sum(),
+                    Quantity::RailAcceleration => row[b + 1],
+                    Quantity::RailMoment => row[b + 2],
+                    Quantity::SleeperDisplacement => row[b + 3],
+                    Quantity::SleeperAcceleration => row[b + 4],
+                    Quantity::BallastAcceleration | Quantity::SubgradeAcceleration => row[b + 6],
+                    Quantity::SubgradeStress => row[b + 9] / area,
+                };
+                raw[c].push(v);
+            }
+            Ok(())
+        };
+        vtdm::run(&model, plan.integrator, dt, steps, every, &mut obs)?;
+    }
+    let _ = Layer::Pad;
+    Ok(Sim {
+        dt: fid.output_interval,
+        speed,
+        raw,
+        wheel_x0,
+    })
+}
+
+/// The mechanisms that are defects of the track or the wheels, added to the scenario.
+fn add_defect(sc: &mut Scenario, mech: &Mechanism, length: f64) -> Result<()> {
+    let spacing = sc.track.sleeper_spacing;
     let x_of = |i: usize| (i as f64 + 0.5) * spacing;
     match *mech {
         Mechanism::HangingSleeper { sleeper, gap_m } => {
@@ -166,7 +228,11 @@ pub fn simulate(
         }
         _ => {}
     }
-    let (mut model, plan) = sc.build()?;
+    Ok(())
+}
+
+/// The mechanisms that change the built model's sleeper supports.
+fn modify_sleepers(model: &mut Model, mech: &Mechanism, spacing: f64, sensors: &[SensorSpec]) {
     let s = &mut model.sleepers;
     let ns = s.len();
     match *mech {
@@ -201,12 +267,11 @@ pub fn simulate(
         }
         _ => {}
     }
-    let limit = vtdm::integrate::zhai_stable_step(&model);
-    let dt0 = plan.dt.min(0.95 * limit) * fid.dt_factor;
-    let every = ((fid.output_interval / dt0).ceil() as usize).max(1);
-    let dt = fid.output_interval / every as f64;
-    let steps = (sc.run.duration / dt).round() as usize;
-    // probes at the distinct sensor positions
+}
+
+/// The distinct sensor positions (the probes) and, per sensor, its probe; every sensor must lie
+/// inside the rail model.
+fn probe_positions(sensors: &[SensorSpec], length: f64) -> Result<(Vec<f64>, Vec<usize>)> {
     let mut pos: Vec<f64> = Vec::new();
     let mut which = Vec::new();
     for sp in sensors {
@@ -226,53 +291,7 @@ pub fn simulate(
         };
         which.push(k);
     }
-    let vs: Vec<Sensor> = pos
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| Sensor {
-            name: format!("p{i}"),
-            position: p,
-        })
-        .collect();
-    let mut probes = Probes::new(&model, &vs);
-    let py = &model.track.pyramid;
-    let t = py.spread_angle_deg.to_radians().tan();
-    let area = spacing * (py.support_length + 2.0 * py.thickness * t);
-    let mut raw: Vec<Vec<f64>> = sensors
-        .iter()
-        .map(|_| Vec::with_capacity(steps / every + 2))
-        .collect();
-    let wheel_x0 = model.wheel_positions(0.0);
-    {
-        let model_ref = &model;
-        let mut obs = |smp: &vtdm::Sample| -> vtdm::error::Result<()> {
-            let row = probes.row(model_ref, smp);
-            for (c, sp) in sensors.iter().enumerate() {
-                let b = 8 + 10 * which[c];
-                let v = match sp.quantity {
-                    Quantity::WheelForce => (0..4)
-                        .map(|j| row[j] * gauge_weight(row[4 + j] - sp.position_m))
-                        .sum(),
-                    Quantity::RailAcceleration => row[b + 1],
-                    Quantity::RailMoment => row[b + 2],
-                    Quantity::SleeperDisplacement => row[b + 3],
-                    Quantity::SleeperAcceleration => row[b + 4],
-                    Quantity::BallastAcceleration | Quantity::SubgradeAcceleration => row[b + 6],
-                    Quantity::SubgradeStress => row[b + 9] / area,
-                };
-                raw[c].push(v);
-            }
-            Ok(())
-        };
-        vtdm::run(&model, plan.integrator, dt, steps, every, &mut obs)?;
-    }
-    let _ = Layer::Pad;
-    Ok(Sim {
-        dt: fid.output_interval,
-        speed,
-        raw,
-        wheel_x0,
-    })
+    Ok((pos, which))
 }
 
 /// A mounting resonance H(s) = w^2 / (s^2 + 2 z w s + w^2) (unity at DC, 1/(2z) at w) by the

@@ -30,144 +30,50 @@ fn c(name: &str, seed: u64, mech: Mechanism) -> VCase {
 /// The full set (30 mechanism cases + 3 null cases).
 pub fn all_cases() -> Vec<VCase> {
     use Mechanism::*;
+    // one constructor per mechanism, so that each case is one line of its parameters
+    let hanging = |sleeper, gap_m| HangingSleeper { sleeper, gap_m };
+    let support = |x_m, length_m, factor| SupportStiffness {
+        x_m,
+        length_m,
+        factor,
+    };
+    let flat = |wheel, length_m| WheelFlat {
+        wheel,
+        length_m,
+        first_contact_m: -1.0,
+    };
+    let corrugation = |wavelength_m, amplitude_m| Corrugation {
+        wavelength_m,
+        amplitude_m,
+        phase_m: -1.0,
+    };
+    let dip = |x_m, depth_m, length_m| DippedJoint {
+        x_m,
+        depth_m,
+        length_m,
+    };
+    let ends = |model_length_m| RailEndConstraint { model_length_m };
     let sr = |s: &str, f: f64, z: f64| SensorResonance {
         sensor: s.into(),
         freq_hz: f,
         damping_ratio: z,
     };
     vec![
-        c(
-            "hanging_sleeper_a",
-            11,
-            HangingSleeper {
-                sleeper: 40,
-                gap_m: 1.0e-3,
-            },
-        ),
-        c(
-            "hanging_sleeper_b",
-            12,
-            HangingSleeper {
-                sleeper: 39,
-                gap_m: 0.6e-3,
-            },
-        ),
-        c(
-            "hanging_sleeper_c",
-            13,
-            HangingSleeper {
-                sleeper: 42,
-                gap_m: 2.0e-3,
-            },
-        ),
-        c(
-            "support_stiffness_a",
-            21,
-            SupportStiffness {
-                x_m: 24.3,
-                length_m: 3.0,
-                factor: 0.5,
-            },
-        ),
-        c(
-            "support_stiffness_b",
-            22,
-            SupportStiffness {
-                x_m: 23.6,
-                length_m: 4.2,
-                factor: 0.35,
-            },
-        ),
-        c(
-            "support_stiffness_c",
-            23,
-            SupportStiffness {
-                x_m: 25.0,
-                length_m: 3.6,
-                factor: 2.5,
-            },
-        ),
-        c(
-            "wheel_flat_a",
-            31,
-            WheelFlat {
-                wheel: 1,
-                length_m: 0.06,
-                first_contact_m: -1.0,
-            },
-        ),
-        c(
-            "wheel_flat_b",
-            32,
-            WheelFlat {
-                wheel: 3,
-                length_m: 0.08,
-                first_contact_m: -1.0,
-            },
-        ),
-        c(
-            "wheel_flat_c",
-            33,
-            WheelFlat {
-                wheel: 4,
-                length_m: 0.05,
-                first_contact_m: -1.0,
-            },
-        ),
-        c(
-            "corrugation_a",
-            41,
-            Corrugation {
-                wavelength_m: 0.05,
-                amplitude_m: 2.0e-5,
-                phase_m: -1.0,
-            },
-        ),
-        c(
-            "corrugation_b",
-            42,
-            Corrugation {
-                wavelength_m: 0.08,
-                amplitude_m: 3.0e-5,
-                phase_m: -1.0,
-            },
-        ),
-        c(
-            "corrugation_c",
-            43,
-            Corrugation {
-                wavelength_m: 0.12,
-                amplitude_m: 5.0e-5,
-                phase_m: -1.0,
-            },
-        ),
-        c(
-            "dipped_joint_a",
-            51,
-            DippedJoint {
-                x_m: 24.0,
-                depth_m: 1.0e-3,
-                length_m: 0.6,
-            },
-        ),
-        c(
-            "dipped_joint_b",
-            52,
-            DippedJoint {
-                x_m: 24.9,
-                depth_m: 2.0e-3,
-                length_m: 1.0,
-            },
-        ),
-        c(
-            "dipped_joint_c",
-            53,
-            DippedJoint {
-                x_m: 23.4,
-                depth_m: 1.5e-3,
-                length_m: 0.4,
-            },
-        ),
+        c("hanging_sleeper_a", 11, hanging(40, 1.0e-3)),
+        c("hanging_sleeper_b", 12, hanging(39, 0.6e-3)),
+        c("hanging_sleeper_c", 13, hanging(42, 2.0e-3)),
+        c("support_stiffness_a", 21, support(24.3, 3.0, 0.5)),
+        c("support_stiffness_b", 22, support(23.6, 4.2, 0.35)),
+        c("support_stiffness_c", 23, support(25.0, 3.6, 2.5)),
+        c("wheel_flat_a", 31, flat(1, 0.06)),
+        c("wheel_flat_b", 32, flat(3, 0.08)),
+        c("wheel_flat_c", 33, flat(4, 0.05)),
+        c("corrugation_a", 41, corrugation(0.05, 2.0e-5)),
+        c("corrugation_b", 42, corrugation(0.08, 3.0e-5)),
+        c("corrugation_c", 43, corrugation(0.12, 5.0e-5)),
+        c("dipped_joint_a", 51, dip(24.0, 1.0e-3, 0.6)),
+        c("dipped_joint_b", 52, dip(24.9, 2.0e-3, 1.0)),
+        c("dipped_joint_c", 53, dip(23.4, 1.5e-3, 0.4)),
         c("pad_stiffness_a", 61, PadStiffness { factor: 0.5 }),
         c("pad_stiffness_b", 62, PadStiffness { factor: 1.8 }),
         c("pad_stiffness_c", 63, PadStiffness { factor: 3.0 }),
@@ -177,27 +83,9 @@ pub fn all_cases() -> Vec<VCase> {
         c("sensor_resonance_a", 81, sr("rail_acc", 1500.0, 0.05)),
         c("sensor_resonance_b", 82, sr("sleeper_acc", 350.0, 0.08)),
         c("sensor_resonance_c", 83, sr("ballast_acc", 200.0, 0.1)),
-        c(
-            "rail_end_constraint_a",
-            91,
-            RailEndConstraint {
-                model_length_m: 4.2,
-            },
-        ),
-        c(
-            "rail_end_constraint_b",
-            92,
-            RailEndConstraint {
-                model_length_m: 6.0,
-            },
-        ),
-        c(
-            "rail_end_constraint_c",
-            93,
-            RailEndConstraint {
-                model_length_m: 8.4,
-            },
-        ),
+        c("rail_end_constraint_a", 91, ends(4.2)),
+        c("rail_end_constraint_b", 92, ends(6.0)),
+        c("rail_end_constraint_c", 93, ends(8.4)),
         c("none_a", 101, None),
         c("none_b", 102, None),
         c("none_c", 103, None),
