@@ -59,57 +59,7 @@ pub fn check_until(out: &Path, until: Option<f64>) -> Result<Report, PostError> 
 pub fn cases(run: &Run, rec: &Recordings) -> Result<Report, PostError> {
     let t0 = rec.load_start_time;
     let mut r = Report::new("track");
-    // The envelope and the surface line are inputs of their own (contract items 4 and 6): when
-    // one is missing its cases fail with the cause in their source instead of hiding the table.
-    let missing = |e: &PostError| format!("NOT COMPUTED: {e}");
-    let (pos, neg) = match moment_envelope(run) {
-        Ok(env) => {
-            // Fig. 17's maxima are "beneath the wheelsets" and "between the wheelsets" of the
-            // modelled track: the bonds over the ballast bed (between its end walls). Beyond
-            // the bed the rail rests on stand-in springs (docs/physics.md), and a wheel near
-            // the rail's free end or a change of support there bends it in ways the paper's
-            // figure does not describe; those maxima are given in the source.
-            let [b0, b1] = run.meta.bed_x;
-            let over_bed = |e: &&(f64, f64, f64)| e.0 >= b0 && e.0 <= b1;
-            let most = |it: &mut dyn Iterator<Item = (f64, f64)>, sign: f64| {
-                it.fold((f64::NAN, f64::NEG_INFINITY), |a, b| {
-                    if sign * b.1 > a.1 {
-                        (b.0, sign * b.1)
-                    } else {
-                        a
-                    }
-                })
-            };
-            let (xp, mp) = most(&mut env.iter().filter(over_bed).map(|e| (e.0, e.1)), 1.0);
-            let (xn, mn) = most(&mut env.iter().filter(over_bed).map(|e| (e.0, e.2)), -1.0);
-            let (xpa, mpa) = most(&mut env.iter().map(|e| (e.0, e.1)), 1.0);
-            let (xna, mna) = most(&mut env.iter().map(|e| (e.0, e.2)), -1.0);
-            (
-                (
-                    mp,
-                    format!(
-                        "ours: max of the raw rail_m.<k> histories after the load start over the \
-                         ballast bed, at paper x = {:.2} m (whole rail, springs beyond the bed \
-                         included: {:.0} N m at paper x = {:.2} m)",
-                        run.paper_x(xp),
-                        mpa,
-                        run.paper_x(xpa)
-                    ),
-                ),
-                (
-                    mn,
-                    format!(
-                        "ours: magnitude of the min of rail_m.<k> over the ballast bed, at paper \
-                         x = {:.2} m (whole rail: {:.0} N m at paper x = {:.2} m)",
-                        run.paper_x(xn),
-                        mna,
-                        run.paper_x(xna)
-                    ),
-                ),
-            )
-        }
-        Err(e) => ((f64::NAN, missing(&e)), (f64::NAN, missing(&e))),
-    };
+    let (pos, neg) = moment_maxima(run);
     r.push(Case::relative(
         "rail_moment_max_positive",
         pos.0,
@@ -179,33 +129,7 @@ pub fn cases(run: &Run, rec: &Recordings) -> Result<Report, PostError> {
         "paper Fig. 23 and 3.2.3: field 2 to 6 m/s2 (Cui et al. 2014; Chebli et al. 2008), paper \
          sim 6 m/s2; ours: peak |a| of subgrade_acc (5000 Hz)",
     ));
-    let (a, b) = mean_window(&run.meta);
-    let (mean, how) = match surface_max_stress(run) {
-        Ok(line) => {
-            let inside: Vec<f64> = line
-                .iter()
-                .filter(|(x, _)| {
-                    let px = run.paper_x(*x);
-                    px >= a - 1e-9 && px <= b + 1e-9
-                })
-                .map(|p| p.1)
-                .collect();
-            let mean = if inside.is_empty() {
-                f64::NAN
-            } else {
-                inside.iter().sum::<f64>() / inside.len() as f64
-            };
-            (
-                mean,
-                format!(
-                    "ours: {} surface-line points from {a:.2} m to {b:.2} m measured from the \
-                     bed's left end wall",
-                    inside.len()
-                ),
-            )
-        }
-        Err(e) => (f64::NAN, missing(&e)),
-    };
+    let (mean, how) = surface_mean(run);
     r.push(Case::relative(
         "subgrade_stress_mean_x1_7.4",
         mean,
@@ -231,4 +155,96 @@ pub fn cases(run: &Run, rec: &Recordings) -> Result<Report, PostError> {
         ),
     ));
     Ok(r)
+}
+
+/// Why a case could not be computed: the envelope and the surface line are inputs of their own
+/// (contract items 4 and 6), and when one is missing its cases fail with the cause in their
+/// source instead of hiding the table.
+fn missing(e: &PostError) -> String {
+    format!("NOT COMPUTED: {e}")
+}
+
+/// The largest positive and negative rail moments over the ballast bed, each with the text of
+/// its source (where it is, and the whole rail's maximum).
+fn moment_maxima(run: &Run) -> ((f64, String), (f64, String)) {
+    match moment_envelope(run) {
+        Ok(env) => {
+            // Fig. 17's maxima are "beneath the wheelsets" and "between the wheelsets" of the
+            // modelled track: the bonds over the ballast bed (between its end walls). Beyond
+            // the bed the rail rests on stand-in springs (docs/physics.md), and a wheel near
+            // the rail's free end or a change of support there bends it in ways the paper's
+            // figure does not describe; those maxima are given in the source.
+            let [b0, b1] = run.meta.bed_x;
+            let over_bed = |e: &&(f64, f64, f64)| e.0 >= b0 && e.0 <= b1;
+            let most = |it: &mut dyn Iterator<Item = (f64, f64)>, sign: f64| {
+                it.fold((f64::NAN, f64::NEG_INFINITY), |a, b| {
+                    if sign * b.1 > a.1 {
+                        (b.0, sign * b.1)
+                    } else {
+                        a
+                    }
+                })
+            };
+            let (xp, mp) = most(&mut env.iter().filter(over_bed).map(|e| (e.0, e.1)), 1.0);
+            let (xn, mn) = most(&mut env.iter().filter(over_bed).map(|e| (e.0, e.2)), -1.0);
+            let (xpa, mpa) = most(&mut env.iter().map(|e| (e.0, e.1)), 1.0);
+            let (xna, mna) = most(&mut env.iter().map(|e| (e.0, e.2)), -1.0);
+            (
+                (
+                    mp,
+                    format!(
+                        "ours: max of the raw rail_m.<k> histories after the load start over the \
+                         ballast bed, at paper x = {:.2} m (whole rail, springs beyond the bed \
+                         included: {:.0} N m at paper x = {:.2} m)",
+                        run.paper_x(xp),
+                        mpa,
+                        run.paper_x(xpa)
+                    ),
+                ),
+                (
+                    mn,
+                    format!(
+                        "ours: magnitude of the min of rail_m.<k> over the ballast bed, at paper \
+                         x = {:.2} m (whole rail: {:.0} N m at paper x = {:.2} m)",
+                        run.paper_x(xn),
+                        mna,
+                        run.paper_x(xna)
+                    ),
+                ),
+            )
+        }
+        Err(e) => ((f64::NAN, missing(&e)), (f64::NAN, missing(&e))),
+    }
+}
+
+/// The mean of the surface line's maximum stress over the paper's window (Fig. 24), with the
+/// text of its source.
+fn surface_mean(run: &Run) -> (f64, String) {
+    let (a, b) = mean_window(&run.meta);
+    match surface_max_stress(run) {
+        Ok(line) => {
+            let inside: Vec<f64> = line
+                .iter()
+                .filter(|(x, _)| {
+                    let px = run.paper_x(*x);
+                    px >= a - 1e-9 && px <= b + 1e-9
+                })
+                .map(|p| p.1)
+                .collect();
+            let mean = if inside.is_empty() {
+                f64::NAN
+            } else {
+                inside.iter().sum::<f64>() / inside.len() as f64
+            };
+            (
+                mean,
+                format!(
+                    "ours: {} surface-line points from {a:.2} m to {b:.2} m measured from the \
+                     bed's left end wall",
+                    inside.len()
+                ),
+            )
+        }
+        Err(e) => (f64::NAN, missing(&e)),
+    }
 }

@@ -390,38 +390,7 @@ pub fn line_figures(
     save("fig16_wheel_forces.png", vec![p16], 500)?;
 
     match moment_envelope(run) {
-        Ok(env) => {
-            let x: Vec<f64> = env.iter().map(|e| run.paper_x(e.0)).collect();
-            let p17 = Panel::new(
-                "Fig. 17: rail bending moment envelope (sagging positive)",
-                "x from the bed's left end wall (m)",
-                "moment (kN m)",
-            )
-            .with(Series::new(
-                "M+ max",
-                x.clone(),
-                env.iter().map(|e| e.1 * 1e-3).collect(),
-            ))
-            .with(Series::new(
-                "M- max",
-                x,
-                env.iter().map(|e| e.2 * 1e-3).collect(),
-            ));
-            // the end walls: the cases take the envelope between them (over the bed)
-            let lo = env.iter().map(|e| e.2).fold(0.0, f64::min) * 1e-3;
-            let hi = env.iter().map(|e| e.1).fold(0.0, f64::max) * 1e-3;
-            let mut p17 = p17;
-            for (k, &xw) in run.meta.bed_x.iter().enumerate() {
-                let xp = run.paper_x(xw);
-                let label = if k == 0 {
-                    "bed end wall, left (cases: between the walls)"
-                } else {
-                    "bed end wall, right"
-                };
-                p17 = p17.with(Series::new(label, vec![xp, xp], vec![lo, hi]));
-            }
-            save("fig17_rail_moment.png", vec![p17], 500)?;
-        }
+        Ok(env) => save("fig17_rail_moment.png", vec![moment_panel(run, &env)], 500)?,
         Err(e) => failed.push(format!("fig17_rail_moment.png: {e}")),
     }
 
@@ -495,34 +464,76 @@ pub fn line_figures(
     )?;
 
     match surface_max_stress(run) {
-        Ok(line) => {
-            let (a, b) = mean_window(&run.meta);
-            let xs: Vec<f64> = line.iter().map(|p| run.paper_x(p.0)).collect();
-            let inside: Vec<f64> = line
-                .iter()
-                .zip(&xs)
-                .filter(|(_, x)| **x >= a - 1e-9 && **x <= b + 1e-9)
-                .map(|(p, _)| p.1 * 1e-3)
-                .collect();
-            let mean = inside.iter().sum::<f64>() / inside.len().max(1) as f64;
-            let p24 = Panel::new(
-            &format!(
-                "Fig. 24: max dynamic subgrade surface stress along the track (mean {mean:.1} kPa for x = {a:.1} to {b:.1} m)"
-            ),
-            "x from the bed's left end wall (m)",
-            "stress (kPa)",
-        )
-        .with(Series::new(
-            "max over the run",
-            xs,
-            line.iter().map(|p| p.1 * 1e-3).collect(),
-        ))
-        .with(Series::new("mean", vec![a, b], vec![mean, mean]));
-            save("fig24_max_subgrade_stress.png", vec![p24], 500)?;
-        }
+        Ok(line) => save(
+            "fig24_max_subgrade_stress.png",
+            vec![surface_panel(run, &line)],
+            500,
+        )?,
         Err(e) => failed.push(format!("fig24_max_subgrade_stress.png: {e}")),
     }
     Ok(files)
+}
+
+/// Fig. 17: the rail moment envelope (x, M+ max, M- max in N m) along the track, with the bed's
+/// end walls between which the cases take it.
+fn moment_panel(run: &Run, env: &[(f64, f64, f64)]) -> Panel {
+    let x: Vec<f64> = env.iter().map(|e| run.paper_x(e.0)).collect();
+    let p17 = Panel::new(
+        "Fig. 17: rail bending moment envelope (sagging positive)",
+        "x from the bed's left end wall (m)",
+        "moment (kN m)",
+    )
+    .with(Series::new(
+        "M+ max",
+        x.clone(),
+        env.iter().map(|e| e.1 * 1e-3).collect(),
+    ))
+    .with(Series::new(
+        "M- max",
+        x,
+        env.iter().map(|e| e.2 * 1e-3).collect(),
+    ));
+    // the end walls: the cases take the envelope between them (over the bed)
+    let lo = env.iter().map(|e| e.2).fold(0.0, f64::min) * 1e-3;
+    let hi = env.iter().map(|e| e.1).fold(0.0, f64::max) * 1e-3;
+    let mut p17 = p17;
+    for (k, &xw) in run.meta.bed_x.iter().enumerate() {
+        let xp = run.paper_x(xw);
+        let label = if k == 0 {
+            "bed end wall, left (cases: between the walls)"
+        } else {
+            "bed end wall, right"
+        };
+        p17 = p17.with(Series::new(label, vec![xp, xp], vec![lo, hi]));
+    }
+    p17
+}
+
+/// Fig. 24: the largest dynamic subgrade surface stress (x, Pa) along the track, with its mean
+/// over the paper's window.
+fn surface_panel(run: &Run, line: &[(f64, f64)]) -> Panel {
+    let (a, b) = mean_window(&run.meta);
+    let xs: Vec<f64> = line.iter().map(|p| run.paper_x(p.0)).collect();
+    let inside: Vec<f64> = line
+        .iter()
+        .zip(&xs)
+        .filter(|(_, x)| **x >= a - 1e-9 && **x <= b + 1e-9)
+        .map(|(p, _)| p.1 * 1e-3)
+        .collect();
+    let mean = inside.iter().sum::<f64>() / inside.len().max(1) as f64;
+    Panel::new(
+    &format!(
+        "Fig. 24: max dynamic subgrade surface stress along the track (mean {mean:.1} kPa for x = {a:.1} to {b:.1} m)"
+    ),
+    "x from the bed's left end wall (m)",
+    "stress (kPa)",
+)
+.with(Series::new(
+    "max over the run",
+    xs,
+    line.iter().map(|p| p.1 * 1e-3).collect(),
+))
+.with(Series::new("mean", vec![a, b], vec![mean, mean]))
 }
 
 /// A snapshot pair of both sides at one time.

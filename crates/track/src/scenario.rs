@@ -532,6 +532,16 @@ impl TrackScenario {
                 "a non-empty name without '/' or '\"'",
             ));
         }
+        self.validate_sleepers_and_bed()?;
+        let rail_len = self.validate_rail()?;
+        self.validate_fasteners()?;
+        self.validate_subgrade(rail_len)?;
+        self.validate_interface_and_time()?;
+        self.validate_load(rail_len)
+    }
+
+    /// `[track.sleepers]` and `[track.bed]` (with its tamping).
+    fn validate_sleepers_and_bed(&self) -> Result<(), ScenarioError> {
         let t = &self.track;
         let s = &t.sleepers;
         if !(1..=200).contains(&s.count) {
@@ -577,7 +587,13 @@ impl TrackScenario {
                 ));
             }
         }
-        let r = &t.rail;
+        Ok(())
+    }
+
+    /// `[track.rail]`: the disk count (the rail must span the bed) and the support springs;
+    /// returns the rail's length between its end disks (m).
+    fn validate_rail(&self) -> Result<f64, ScenarioError> {
+        let r = &self.track.rail;
         if !(2..=100_000).contains(&r.disks) {
             return Err(bad("track.rail.disks", r.disks, "must be in [2, 100000]"));
         }
@@ -597,7 +613,12 @@ impl TrackScenario {
                 range(&format!("track.rail.{k}"), x, 0.0, 1e12)?;
             }
         }
-        let f = &t.fasteners;
+        Ok(rail_len)
+    }
+
+    /// `[track.fasteners]`.
+    fn validate_fasteners(&self) -> Result<(), ScenarioError> {
+        let f = &self.track.fasteners;
         range("track.fasteners.radius", f.radius, 0.001, 0.2)?;
         pos("track.fasteners.density", f.density, 2e4)?;
         pos("track.fasteners.kn", f.kn, 1e13)?;
@@ -605,6 +626,14 @@ impl TrackScenario {
         pos("track.fasteners.strength", f.strength, 1e15)?;
         pos("track.fasteners.thickness", f.thickness, 100.0)?;
         range("track.fasteners.damping", f.damping, 0.0, 1.0)?;
+        Ok(())
+    }
+
+    /// `[track.subgrade]`: its grid, where the springs stand, its layers and foundation, its
+    /// boundary and damping.
+    fn validate_subgrade(&self, rail_len: f64) -> Result<(), ScenarioError> {
+        let t = &self.track;
+        let r = &t.rail;
         let g = &t.subgrade;
         range("track.subgrade.width", g.width, self.bed_length(), 1000.0)?;
         pos("track.subgrade.depth", g.depth, 1000.0)?;
@@ -707,6 +736,12 @@ impl TrackScenario {
         }
         range("track.subgrade.damping_ratio", g.damping_ratio, 0.0, 0.5)?;
         pos("track.subgrade.damping_frequency", g.damping_frequency, 1e4)?;
+        Ok(())
+    }
+
+    /// `[track.interface]` and `[track.time]`.
+    fn validate_interface_and_time(&self) -> Result<(), ScenarioError> {
+        let t = &self.track;
         let i = &t.interface;
         pos("track.interface.kn", i.kn, 1e13)?;
         range("track.interface.ks", i.ks, 0.0, 1e13)?;
@@ -741,7 +776,12 @@ impl TrackScenario {
             0.0,
             100.0,
         )?;
-        let l = &t.load;
+        Ok(())
+    }
+
+    /// `[track.load]`: speed, wheels, timing, and where the load ends on the rail.
+    fn validate_load(&self, rail_len: f64) -> Result<(), ScenarioError> {
+        let l = &self.track.load;
         range("track.load.speed_km_h", l.speed_km_h, 1.0, 500.0)?;
         if l.wheels.is_empty()
             || l.wheels.iter().any(|w| !(1..=4).contains(w))

@@ -28,96 +28,53 @@ use dem::{DemPipeline, DemWorld, Motion, StepParams, WallMotion};
 
 /// One tamping cycle's settings (`[track.bed.tamping]`).
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct TampSpec {
     /// Lift of the sleepers before squeezing (m); 10-30 mm in maintenance.
-    #[serde(default = "d_lift")]
     pub lift: f64,
     /// Depth of the tine tips below the sleeper's bottom (m).
-    #[serde(default = "d_depth")]
     pub depth: f64,
     /// Height of the tine's paddle (m), the plate at its tip that squeezes. Only the paddle is
     /// a wall: in the track a tine is a narrow blade that the ballast flows around, and a
     /// full-height plate across the 2D model's thickness would instead squeeze the whole crib
     /// against the sleeper's side (16 MN on a tine, tried).
-    #[serde(default = "d_paddle")]
     pub paddle: f64,
     /// Horizontal squeezing stroke of each tine towards its sleeper (m).
-    #[serde(default = "d_squeeze")]
     pub squeeze: f64,
     /// Distance left between a tine and its sleeper's bottom edge at the end of the squeeze (m).
-    #[serde(default = "d_gap")]
     pub gap: f64,
     /// Tine vibration frequency (Hz); 35 Hz on tamping machines.
-    #[serde(default = "d_frequency")]
     pub frequency: f64,
     /// Tine vibration amplitude (m), horizontal.
-    #[serde(default = "d_amplitude")]
     pub amplitude: f64,
     /// Speed of the tines going in and out (m/s).
-    #[serde(default = "d_insert_speed")]
     pub insert_speed: f64,
     /// Largest squeezing force of one tine (N, over the model's thickness): the squeeze slows
     /// as the ballast's resistance approaches it, as a tamping unit's hydraulic pressure
     /// limits its squeeze. Eight tines of about 12 kN squeeze each side of a sleeper.
-    #[serde(default = "d_max_force")]
     pub max_force: f64,
     /// Squeezing speed (m/s).
-    #[serde(default = "d_squeeze_speed")]
     pub squeeze_speed: f64,
     /// Tamping cycles (insertions) per sleeper.
-    #[serde(default = "d_cycles")]
     pub cycles: usize,
 }
 
-fn d_lift() -> f64 {
-    0.01
-}
-fn d_depth() -> f64 {
-    0.02
-}
-fn d_paddle() -> f64 {
-    0.08
-}
-fn d_squeeze() -> f64 {
-    0.04
-}
-fn d_gap() -> f64 {
-    0.01
-}
-fn d_frequency() -> f64 {
-    35.0
-}
-fn d_amplitude() -> f64 {
-    0.002
-}
-fn d_insert_speed() -> f64 {
-    2.0
-}
-fn d_max_force() -> f64 {
-    100e3
-}
-fn d_squeeze_speed() -> f64 {
-    0.4
-}
-fn d_cycles() -> usize {
-    1
-}
-
+/// The tamping machine's usual settings: a key left out of `[track.bed.tamping]` takes its
+/// value from here.
 impl Default for TampSpec {
     fn default() -> Self {
         TampSpec {
-            lift: d_lift(),
-            depth: d_depth(),
-            paddle: d_paddle(),
-            squeeze: d_squeeze(),
-            gap: d_gap(),
-            frequency: d_frequency(),
-            amplitude: d_amplitude(),
-            insert_speed: d_insert_speed(),
-            max_force: d_max_force(),
-            squeeze_speed: d_squeeze_speed(),
-            cycles: d_cycles(),
+            lift: 0.01,
+            depth: 0.02,
+            paddle: 0.08,
+            squeeze: 0.04,
+            gap: 0.01,
+            frequency: 35.0,
+            amplitude: 0.002,
+            insert_speed: 2.0,
+            max_force: 100e3,
+            squeeze_speed: 0.4,
+            cycles: 1,
         }
     }
 }
