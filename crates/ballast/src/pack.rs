@@ -513,7 +513,7 @@ struct Compacted {
     check: u64,
 }
 
-/// 1. Deposition: the laid-out stones fall and settle until their mean speed is below
+/// Stage 1, deposition: the laid-out stones fall and settle until their mean speed is below
 /// `settle_speed_m_s` (after 0.1 s) or `max_settle_time_s` is over.
 fn deposit(sc: &PackScenario, w: &mut DemWorld, st: &mut Stepping) -> Result<(), BallastError> {
     let n_settle = (sc.pack.max_settle_time_s / st.params.dt) as u64;
@@ -535,9 +535,9 @@ fn deposit(sc: &PackScenario, w: &mut DemWorld, st: &mut Stepping) -> Result<(),
     Ok(())
 }
 
-/// 2. Compaction: a plate on the deposited bed (the first row of `history`) with a cyclic servo
-/// stress until the target density is reached or `max_cycles` are done, then half a cycle at
-/// the low stress with the bed's own friction back.
+/// Stage 2, compaction: a plate on the deposited bed (the first row of `history`) with a
+/// cyclic servo stress until the target density is reached or `max_cycles` are done, then half
+/// a cycle at the low stress with the bed's own friction back.
 fn compact(
     sc: &PackScenario,
     w: &mut DemWorld,
@@ -627,8 +627,9 @@ fn compact(
     })
 }
 
-/// 3. Sleepers: the plate is lifted away, the sleepers are seated on the compacted bed and settle
-/// for `settle_time_s`; the stones and the settled sleepers are written back to `bed`.
+/// Stage 3, sleepers: the plate is lifted away, the sleepers are seated on the compacted bed
+/// and settle for `settle_time_s`; the stones and the settled sleepers are written back to
+/// `bed`.
 fn seat_sleepers(
     sc: &PackScenario,
     ss: &SleepersToml,
