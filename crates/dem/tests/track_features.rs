@@ -165,9 +165,10 @@ fn fastened(motion: &str) -> String {
         .iter()
         .map(|d| d.0[1] + d.1)
         .fold(f64::NEG_INFINITY, f64::max);
-    FASTENED
-        .replace("MOTION", motion)
-        .replace("RAIL_Y", &format!("{:.17e}", top + 2.0 * 0.02 + 0.075))
+    FASTENED.replace("MOTION", motion).replace(
+        "RAIL_Y",
+        &format!("{:.17e}", top + 2.0 * 0.02 + dem::rail::RAIL_RADIUS),
+    )
 }
 
 /// The fastener disk is part of the sleeper clump: mass = sleeper mass + pi r^2 t rho
@@ -288,7 +289,8 @@ fn rail_moment_of_simply_supported_beam() {
     assert_eq!(nb, 40);
     let mut max: f64 = 0.0;
     for k in 0..nb {
-        let x = 0.075 + 0.15 * k as f64;
+        let r = dem::rail::RAIL_RADIUS;
+        let x = r + 2.0 * r * k as f64;
         let exact = 0.5 * p * x.min(l - x);
         let m = dem::measure::beam_moment(&w, k);
         assert!(
