@@ -35,9 +35,9 @@ pub struct Spectrum {
 
 impl Spectrum {
     /// Crushed-rock ballast. D3 = 0.10, decay1 = -2, D8 = 0.015, decay2 = -2 are the values
-    /// shipped in the Packing2D main input file (retrieved, reference/ballast.md 1.1). D2 in
+    /// shipped in the Packing2D main input file (retrieved, docs/ballast-sources.md 1.1). D2 in
     /// 0.08..0.32 is this crate's choice, set so that the library's mean 2D aspect ratio falls
-    /// in the 1.4-1.6 reported for ballast (reference/ballast.md 2, marked unverified there),
+    /// in the 1.4-1.6 reported for ballast (docs/ballast-sources.md 2, marked unverified there),
     /// and cov 0.2 is this crate's choice too (Packing2D's default not retrieved).
     pub fn ballast() -> Spectrum {
         Spectrum {

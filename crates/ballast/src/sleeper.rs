@@ -4,7 +4,7 @@
 //!
 //! **Outline used.** The 2D model cuts the track along the rail, so the sleeper appears as its
 //! cross-section under the rail seat: a trapezoid of bottom width 320 mm, top width 180 mm and
-//! height 230 mm. These are the rail-seat values of reference/ballast.md section 5, all marked
+//! height 230 mm. These are the rail-seat values of docs/ballast-sources.md section 5, all marked
 //! there as from memory (bottom about 320 mm, top about 170-190 mm: the middle, 180 mm, is
 //! taken; height 230 mm at the rail seat). The drawing (TB/T 2190) was not retrieved.
 //!

@@ -95,7 +95,7 @@ pub fn suite() -> Report {
                 1.5,
                 0.07,
                 "-",
-                "2D ballast aspect ratio mean 1.4-1.6 (reference/ballast.md 2, unverified; Guo et al. 2019, Le Pen et al. 2013); D2 range chosen for it",
+                "2D ballast aspect ratio mean 1.4-1.6 (docs/ballast-sources.md 2, unverified; Guo et al. 2019, Le Pen et al. 2013); D2 range chosen for it",
             ));
             rep.push(Case::relative(
                 "library_mean_convexity",
@@ -103,7 +103,7 @@ pub fn suite() -> Report {
                 0.935,
                 0.04,
                 "-",
-                "2D ballast convexity 0.90-0.97 (reference/ballast.md 2, unverified); not tuned: follows from Packing2D's D3 = 0.10, decay -2",
+                "2D ballast convexity 0.90-0.97 (docs/ballast-sources.md 2, unverified); not tuned: follows from Packing2D's D3 = 0.10, decay -2",
             ));
             for (name, text, src) in [
                 ("grading_max_deviation", CHINA_BED, "issue 6: Chinese TB/T 2140 first grade (existing lines), 8.4 m x 0.6 m bed at 1800 kg/m^3; max |passing - target| over sieves"),
@@ -140,7 +140,7 @@ pub fn suite() -> Report {
                 548.0,
                 0.0,
                 "-",
-                "paper 2.1.2: type III sleeper as 548 disks of 5 mm (trapezoid 320/180/230 mm, reference/ballast.md 5, unverified)",
+                "paper 2.1.2: type III sleeper as 548 disks of 5 mm (trapezoid 320/180/230 mm, docs/ballast-sources.md 5, unverified)",
             ));
             rep.push(Case::relative(
                 "sleeper_disk_density",

@@ -296,7 +296,7 @@ pub fn full_suite_with(slow: bool, full: bool) -> Report {
                 57.5,
                 12.5 / 57.5,
                 "deg",
-                "fresh ballast, large direct shear: phi_peak about 45-70 deg above 20 kPa (reference/ballast.md 3: Sweta & Hussaini 64.5 deg; Indraratna et al. 2012 60-70 deg (mem); Huang et al. 2009 45-55 deg (mem)); pass = inside 45-70",
+                "fresh ballast, large direct shear: phi_peak about 45-70 deg above 20 kPa (docs/ballast-sources.md 3: Sweta & Hussaini 64.5 deg; Indraratna et al. 2012 60-70 deg (mem); Huang et al. 2009 45-55 deg (mem)); pass = inside 45-70",
             ));
         }
         Err(e) => rep.push(Case::absolute(

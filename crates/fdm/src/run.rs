@@ -114,7 +114,7 @@ pub fn prepare(c: &Checked, log: &mut dyn FnMut(&str)) -> Result<Prepared, FdmEr
     // dynamic stage goes large): the grid goes back to its reference coordinates with the
     // stresses kept. In large strain it had moved with the self-weight settlement (13 mm at the
     // surface of the paper's 10 m block), so a coupled DEM bed built on y = 0 started 13 mm
-    // above the interface and fell (run P1, docs/validation.md).
+    // above the interface and fell.
     m.x.copy_from_slice(&m.grid.x0);
     dynamic_boundaries(c, &mut m)?;
     add_loads(c, &mut m)?;

@@ -153,7 +153,7 @@ pub fn ramp(d: f64) -> f64 {
 /// at `settle`); each force rises over `ramp_len` after `x_rail0` and falls to zero over the
 /// last `ramp_len` before `x_rail1`, so that no wheel lands on the rail or leaves it with a
 /// step load (a wheel running off the rail's end with its full force rang the whole rail: in
-/// run P4's raw history the largest rail acceleration, 1,278 m/s2, came 2.7 ms after P2 left
+/// one paper-track run's raw history the largest rail acceleration, 1,278 m/s2, came 2.7 ms after P2 left
 /// the rail's end; the filtered case value, 1,263 m/s2 at 1.078 s, came before any wheel left);
 /// `duration`: DEM run duration (s).
 #[allow(clippy::too_many_arguments)]

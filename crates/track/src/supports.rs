@@ -247,7 +247,7 @@ pub fn support_shares(run: &Run) -> Result<Vec<SupportShare>, PostError> {
             o.per_pass.push(sp.share);
         }
     }
-    // the rail-seat loads of the sleepers (runs since 15 December afternoon)
+    // the rail-seat loads of the sleepers (runs whose DEM history records them)
     let i0 = run.load_start_row();
     let starts: Vec<usize> = (0..=recorded)
         .map(|p| run.row_at(m.train_start(p)))
@@ -315,8 +315,8 @@ pub fn seat_stiffness_of(
     (load > 0.0 && rail - surface > 0.0).then_some((load, i, rail, surface))
 }
 
-/// [`SeatStiffness`] of a finished run; None for runs without rail-seat loads (before
-/// 15 December afternoon) or without a load on the middle sleeper.
+/// [`SeatStiffness`] of a finished run; None for runs without rail-seat loads (made by an
+/// older build) or without a load on the middle sleeper.
 pub fn seat_stiffness(run: &Run) -> Result<Option<SeatStiffness>, PostError> {
     let m = &run.meta;
     let k = m.middle_sleeper;
@@ -582,7 +582,7 @@ mod tests {
         assert_eq!(sl0.per_wheel, vec![None, None]);
     }
 
-    /// Q9's numbers (docs/physics.md): +54.8 kN while the rail goes 2.52 mm and the surface
+    /// A quick-track run's numbers (docs/physics.md): +54.8 kN while the rail goes 2.52 mm and the surface
     /// 1.35 mm down: 2.17e7 N/m over the ground, 4.68e7 N/m over the surface; the largest
     /// load is found after the start only.
     #[test]

@@ -5,7 +5,7 @@
 //! The paper's bed is "adequately compacted" (2.1.2, Fig. 6) but it does not say how. Pressing
 //! each sleeper into a bed packed by a plate (`track.bed.preload`) seats every sleeper on
 //! whatever stones lie under it: on the paper's bed, four of the thirteen sleepers then carry
-//! only 0.10-0.14 of a wheel on average under the train (run P11), and the rail's sagging
+//! only 0.10-0.14 of a wheel on average under the train, and the rail's sagging
 //! moment over them fails. A tamping cycle, in the 2D model (all sleepers at once):
 //!
 //! 1. every sleeper is held and lifted by `lift` (the machine's lifting unit);
