@@ -89,6 +89,8 @@ if [ "$frc" -ne 0 ] || [ "$drc" -ne 0 ]; then
   [ "$drc" -ne 0 ] && exit "$drc"
   exit "$frc"
 fi
-plotdir=${out:-$(sed -n 's/^output_dir *= *"\(.*\)".*/\1/p' "$scenario" | head -n1)}
+# the output folder as the FDM server settled it (--out, else coupling.output_dir): its
+# second line on stdout, `OUTPUT <dir>`
+plotdir=${out:-$(sed -n 's/^OUTPUT //p' "$logdir/fdm.out" | head -n1)}
 "$bin/fdm-server" plot-coupled "$plotdir" || exit 3
 echo "run-coupled: done; outputs in $plotdir"

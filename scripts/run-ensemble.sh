@@ -21,12 +21,12 @@ esac
 if [ "$n" -lt 1 ] || [ "$n" -gt 20 ]; then
   echo "run-ensemble: N = $n: must be a whole number from 1 to 20" >&2; exit 2
 fi
-# the ramp of [track.load]: the first `ramp = ` after the [track.load] header
-ramp=$(awk '/^\[/{inload=($0 ~ /^\[track\.load\]/)} inload && /^ramp *=/{sub(/^ramp *= */,""); sub(/[ #].*/,""); print; exit}' "$scenario")
-[ -n "$ramp" ] || { echo "run-ensemble: $scenario has no track.load.ramp to vary" >&2; exit 2; }
 source scripts/track-common.sh
-[ -n "$out" ] || out=$(track_default_out "$scenario")
 track_binaries || exit 3
+# the ramp of [track.load], as the file states it
+ramp=$("$BIN/track" info "$scenario" track.load.ramp 2>/dev/null)
+[ -n "$ramp" ] || { echo "run-ensemble: $scenario has no track.load.ramp to vary" >&2; exit 2; }
+[ -n "$out" ] || out=$(track_default_out "$scenario")
 bin=$BIN
 runs=()
 for k in $(seq 0 $((n - 1))); do

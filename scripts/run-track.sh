@@ -28,8 +28,8 @@ done
 [ -n "$scenario" ] || { echo "$usage" >&2; exit 2; }
 [ -f "$scenario" ] || { echo "run-track: no scenario file $scenario" >&2; exit 2; }
 source scripts/track-common.sh
-[ -n "$out" ] || out=$(track_default_out "$scenario")
 track_binaries || exit 3
+[ -n "$out" ] || out=$(track_default_out "$scenario")
 bin=$BIN
 start=$(date +%s)
 if [ ${#resume[@]} -eq 0 ] || [ ! -f "$out/coupled.toml" ]; then

@@ -1,12 +1,13 @@
 # Sourced by scripts/run-track.sh and scripts/run-ensemble.sh (not run by itself): the
-# default output folder of a track scenario, and the binaries.
-#   track_default_out SCENARIO   prints out/<the scenario's name>
+# default output folder of a track scenario, and the binaries. No TOML is read here: `track
+# info` reads the scenario's keys.
+#   track_default_out SCENARIO   prints out/<the scenario's name> (after track_binaries)
 #   track_binaries               sets and exports BIN: $BIN if set, else builds track,
 #                                fdm-server and dem-server into the cargo target folder
 
 track_default_out() {
   local name
-  name=$(sed -n 's/^name *= *"\(.*\)".*/\1/p' "$1" | head -n1)
+  name=$("$BIN/track" info "$1" name 2>/dev/null)
   echo "out/${name:-track}"
 }
 

@@ -17,7 +17,7 @@ run_suite() {
     dem)  cargo run --release -q -p dem-server -- verify --out target/verify/dem.json "${@:2}" ;;
     vtdm) cargo run --release -q -p vtdm -- verify --out target/verify/vtdm.json "${@:2}" ;;
     ballast) cargo run --release -q -p ballast --bin ballast -- verify --out target/verify/ballast.json "${@:2}" ;;
-    coupling) cargo run --release -q -p fdm-server -- verify-coupling --out target/verify/coupling.json "${@:2}" ;;
+    coupling) cargo run --release -q -p track --bin track -- verify-coupling --out target/verify/coupling.json "${@:2}" ;;
     track) cargo build --release -q -p fdm-server -p dem-server -p track &&
       cargo run --release -q -p track --bin track -- verify --out target/verify/track.json "${@:2}" ;;
     diagnose) cargo run --release -q -p diagnose --bin diagnose -- verify --out target/verify/diagnose.json "${@:2}" ;;

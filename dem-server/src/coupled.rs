@@ -1,8 +1,8 @@
 //! `dem-server connect`: the DEM side of a coupled run (the paper's PFC, section 2.3, Fig. 8).
 
 use anyhow::{Context, Result};
-use coupling::solvers::{CoupledScenario, DemCoupled};
 use coupling::SideConfig;
+use dem_server::adapter::{DemCoupled, DemScenario};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -15,14 +15,15 @@ pub fn connect(
     restart: Option<u64>,
     resume: bool,
 ) -> Result<i32> {
-    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
-    let start = coupling::solvers::RunStart::new(&sc, out, token_flag, timeout, restart, resume)?;
+    let sc = DemScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
+    let start =
+        coupling::run::RunStart::new(&sc.coupling, out, token_flag, timeout, restart, resume)?;
     let addr = server
         .parse()
         .with_context(|| format!("--server {server:?} is not host:port"))?;
     // a restart writes its histories beside the first run's, a resume goes on in OUT
     let carried = start.carried_history("dem", sc.coupling.history_every)?;
-    let coupling::solvers::RunStart {
+    let coupling::run::RunStart {
         token,
         out,
         restart,
@@ -30,7 +31,7 @@ pub fn connect(
         hist_dir,
         ..
     } = start;
-    let mut side = DemCoupled::new(&sc, Some(&hist_dir))
+    let mut side = DemCoupled::new(&sc.coupling, &sc.dem, sc.wheel.as_ref(), Some(&hist_dir))
         .with_context(|| format!("scenario {}", path.display()))?;
     side.checkpoint_dir = Some(out.join("checkpoints"));
     if let Some(n) = restart {

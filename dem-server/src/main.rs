@@ -43,7 +43,7 @@ enum Cmd {
     },
     /// Connects to `fdm-server serve` and runs the DEM side of a coupled scenario.
     Connect {
-        /// Coupled scenario file (TOML with [fdm], [dem], [coupling]).
+        /// Coupled scenario file (TOML with [coupling], [dem] and [wheel]; [fdm] is not read).
         scenario: PathBuf,
         /// The FDM server's host:port.
         #[arg(long)]

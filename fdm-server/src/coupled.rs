@@ -2,8 +2,8 @@
 //! and `plot-coupled`, the PNG of a finished run.
 
 use anyhow::Context;
-use coupling::solvers::{CoupledScenario, FdmCoupled};
 use coupling::{CouplingError, SideConfig, TcpServer};
+use fdm_server::adapter::{FdmCoupled, FdmScenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -19,8 +19,9 @@ pub fn serve(
     restart: Option<u64>,
     resume: bool,
 ) -> anyhow::Result<u8> {
-    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
-    let start = coupling::solvers::RunStart::new(&sc, out, token_flag, timeout, restart, resume)?;
+    let sc = FdmScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
+    let start =
+        coupling::run::RunStart::new(&sc.coupling, out, token_flag, timeout, restart, resume)?;
     let addr = listen
         .parse()
         .with_context(|| format!("--listen {listen:?} is not host:port"))?;
@@ -30,7 +31,7 @@ pub fn serve(
     pool.install(|| {
         // a restart writes its histories beside the first run's, a resume goes on in OUT
         let carried = start.carried_history("fdm", sc.coupling.history_every)?;
-        let coupling::solvers::RunStart {
+        let coupling::run::RunStart {
             token,
             out,
             restart,
@@ -38,8 +39,10 @@ pub fn serve(
             hist_dir,
             ..
         } = start;
-        let mut side = FdmCoupled::new(&sc, Some(&hist_dir), &mut |m| eprintln!("fdm: {m}"))
-            .with_context(|| format!("scenario {}", path.display()))?;
+        let mut side = FdmCoupled::new(&sc.coupling, &sc.fdm, Some(&hist_dir), &mut |m| {
+            eprintln!("fdm: {m}")
+        })
+        .with_context(|| format!("scenario {}", path.display()))?;
         side.checkpoint_dir = Some(out.join("checkpoints"));
         if let Some(n) = restart {
             let flag = if resume { "--resume" } else { "--restart" };
@@ -64,8 +67,14 @@ pub fn serve(
             what: "listening",
             source,
         })?;
-        println!("LISTENING {local}");
-        std::io::stdout().flush().ok();
+        // the address, then the output folder for a launcher that reads no TOML
+        // (scripts/run-coupled.sh's closing plot); one write, so a reader that takes the
+        // first line and closes the pipe cannot make the second fail
+        {
+            let mut so = std::io::stdout().lock();
+            so.write_all(format!("LISTENING {local}\nOUTPUT {}\n", out.display()).as_bytes())?;
+            so.flush()?;
+        }
         let cfg = SideConfig::new(
             concat!("fdm-server ", env!("CARGO_PKG_VERSION")),
             side.dt,
@@ -74,7 +83,7 @@ pub fn serve(
         );
         let sched = coupling::Schedule::every(
             restart.unwrap_or(0),
-            sc.steps(),
+            sc.coupling.steps(),
             sc.coupling.checkpoint_every,
         );
         eprintln!(
@@ -192,33 +201,5 @@ pub fn plot(dir: &Path, stress_channel: &str) -> anyhow::Result<u8> {
         1000,
     )?;
     eprintln!("wrote {}", png.display());
-    Ok(0)
-}
-
-/// `bench-coupled`: per-step solver and wire time of both sides, and the communication share
-/// (fdm.wire - dem.solver) / (fdm.solver + fdm.wire) of a coupled step.
-pub fn bench(path: &Path, steps: u64) -> anyhow::Result<u8> {
-    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
-    let t0 = std::time::Instant::now();
-    let (f, d, zones, disks) = coupling::cases::bench_tcp(&sc, steps)
-        .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("scenario {}", path.display()))?;
-    let per = |x: Duration, n: u64| 1e6 * x.as_secs_f64() / n.max(1) as f64;
-    let (ft, dt) = (f.timings, d.timings);
-    let step = per(ft.solver + ft.wire, ft.steps);
-    let comm = per(ft.wire, ft.steps) - per(dt.solver, dt.steps);
-    println!(
-        "{}: {zones} zones, {disks} disks, {} steps over loopback TCP in {:.1} s (with set-up)",
-        path.display(),
-        ft.steps,
-        t0.elapsed().as_secs_f64()
-    );
-    println!(
-        "per step: coupled {step:.1} us = FDM solver {:.1} us + DEM solver {:.1} us + communication {comm:.1} us ({:.1} %); DEM wire {:.1} us",
-        per(ft.solver, ft.steps),
-        per(dt.solver, dt.steps),
-        100.0 * comm / step,
-        per(dt.wire, dt.steps)
-    );
     Ok(0)
 }

@@ -18,7 +18,6 @@ use clap::{Parser, Subcommand};
 use fdm::{FdmError, Stage};
 
 mod coupled;
-mod verify_coupling;
 
 #[derive(Parser)]
 #[command(
@@ -68,7 +67,7 @@ enum Cmd {
     },
     /// Serve a coupled scenario: the FDM side, waiting for `dem-server connect`.
     Serve {
-        /// Coupled scenario file (TOML with [fdm], [dem], [coupling]).
+        /// Coupled scenario file (TOML with [coupling] and [fdm]; other tables are not read).
         scenario: PathBuf,
         /// Address to listen on (port 0: the OS picks; printed as `LISTENING host:port`).
         #[arg(long, default_value = "127.0.0.1:0")]
@@ -102,20 +101,6 @@ enum Cmd {
         /// FDM history channel of the surface stress.
         #[arg(long, default_value = "surface.syy")]
         stress: String,
-    },
-    /// Communication share of a coupled step: both sides in this process over loopback TCP.
-    BenchCoupled {
-        /// Coupled scenario file.
-        scenario: PathBuf,
-        /// Coupled steps.
-        #[arg(long, default_value_t = 2000)]
-        steps: u64,
-    },
-    /// The coupling verification suite (issue 4's table).
-    VerifyCoupling {
-        /// Report path.
-        #[arg(long, default_value = "target/verify/coupling.json")]
-        out: PathBuf,
     },
     /// Mesh-refinement study (error against zone size) for Flamant, the P-wave and the Rayleigh-wave speed.
     Refine {
@@ -169,8 +154,6 @@ fn main() -> ExitCode {
             &scenario, &listen, out, token, timeout, threads, restart, resume,
         ),
         Cmd::PlotCoupled { dir, stress } => coupled::plot(&dir, &stress),
-        Cmd::BenchCoupled { scenario, steps } => coupled::bench(&scenario, steps),
-        Cmd::VerifyCoupling { out } => verify_coupling::run(&out),
     };
     match res {
         Ok(code) => ExitCode::from(code),

@@ -51,8 +51,7 @@ pub fn exit_code<'a>(
     causes: impl IntoIterator<Item = &'a (dyn std::error::Error + 'static)>,
 ) -> Option<u8> {
     for c in causes {
-        #[cfg(feature = "solvers")]
-        if c.downcast_ref::<crate::solvers::ScenarioError>().is_some() {
+        if c.downcast_ref::<crate::run::ScenarioError>().is_some() {
             return Some(2);
         }
         if let Some(e) = c.downcast_ref::<CouplingError>() {

@@ -14,6 +14,10 @@
 //!   (lever rule, slice thickness);
 //! * coordinated checkpoints ([`Schedule::checkpoint_at`]) and faults (peer death, timeouts,
 //!   NaN, mismatched steps): [`CouplingError`]s naming the step, never a panic or a hang;
+//! * [`run`]: the solver-free parts of a coupled run: the `[coupling]` section (the values
+//!   both sides share, stated once), the split of a coupled scenario file into it and the
+//!   solver halves, checkpoint files, restarts and the outputs both adapters write; the
+//!   adapters themselves live beside their solvers (`fdm-server`, `dem-server`);
 //! * [`toy`]: a Winkler bed and a rigid block, for tests and benchmarks.
 //!
 //! Wiring a server binary is a few lines:
@@ -30,14 +34,11 @@
 //! # Ok(()) }
 //! ```
 
-#[cfg(feature = "solvers")]
-pub mod cases;
 pub mod cli;
 mod error;
 pub mod mapping;
 mod participant;
-#[cfg(feature = "solvers")]
-pub mod solvers;
+pub mod run;
 pub mod toy;
 pub mod transport;
 

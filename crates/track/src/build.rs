@@ -1260,6 +1260,8 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     root.insert(
         "coupling".into(),
         tbl(vec![
+            // the DEM's step; the FDM's (the exchange step) is dem_substeps x dt
+            ("dt", f(dt)),
             ("duration", f(duration)),
             ("slice_thickness", f(thickness.coupling)),
             ("interface_group", s("top")),
@@ -1278,6 +1280,17 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             ("dem_substeps", i(k)),
         ]),
     );
+    // the step, duration and output folder are stated once, in [coupling]
+    for (part, section, keys) in [
+        (&mut fdm_t, "solver", &["dt"][..]),
+        (&mut dem_t, "run", &["dt", "duration", "output_dir"][..]),
+    ] {
+        if let Some(Value::Table(t)) = part.get_mut(section) {
+            for k in keys {
+                t.remove(*k);
+            }
+        }
+    }
     root.insert("fdm".into(), Value::Table(fdm_t));
     root.insert("dem".into(), Value::Table(dem_t));
     let text = toml::to_string(&Value::Table(root)).map_err(|e| BuildError::Compiled {
@@ -1292,11 +1305,10 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         out.display()
     );
     std::fs::write(&coupled, header + &text).map_err(io(&coupled))?;
-    let cs =
-        coupling::solvers::CoupledScenario::read(&coupled).map_err(|e| BuildError::Compiled {
-            path: coupled.display().to_string(),
-            msg: e.to_string(),
-        })?;
+    let cs = crate::coupled::CoupledScenario::read(&coupled).map_err(|e| BuildError::Compiled {
+        path: coupled.display().to_string(),
+        msg: e.to_string(),
+    })?;
     let steps = cs.steps();
     let g = &t.subgrade;
     let zones = ((g.width / g.zone_x).round() * (g.depth / g.zone_y).round()) as usize;

@@ -114,7 +114,7 @@ fn quick_track_compiles_with_the_stated_geometry_and_loads() {
     let sc = TrackScenario::read(&scen("quick-track.toml")).unwrap();
     let dir = std::env::temp_dir().join(format!("track-build-quick-{}", std::process::id()));
     let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     // the same dt on both sides, within the stable step, and the coupling over the whole
@@ -246,7 +246,7 @@ fn dem_substeps_compile_and_are_bounded() {
     let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
     let dir = std::env::temp_dir().join(format!("track-build-mr-{}", std::process::id()));
     let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
     assert_eq!(cs.coupling.dem_substeps, 5);
     assert!((cs.fdm_dt() - 5.0 * cs.dem.run.dt).abs() < 1e-9 * cs.fdm_dt());
@@ -289,7 +289,7 @@ fn fastener_damping_reaches_the_rail_fastener_contacts() {
         assert_eq!(sc.track.fasteners.damping, want);
         let dir = std::env::temp_dir().join(format!("track-build-fd-{}", std::process::id()));
         let b = build(&sc, &dir, false).unwrap();
-        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+        let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
         std::fs::remove_dir_all(&dir).ok();
         assert_eq!(cs.dem.fasteners.len(), 5);
         assert!(cs.dem.fasteners.iter().all(|f| f.damping == want));
@@ -306,7 +306,7 @@ fn compile_quick(
     tag: &str,
 ) -> (
     TrackScenario,
-    coupling::solvers::CoupledScenario,
+    track::coupled::CoupledScenario,
     dem::scenario::Model,
     track::meta::TrackMeta,
 ) {
@@ -314,7 +314,7 @@ fn compile_quick(
     let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
     let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
     let b = build(&sc, &dir, false).unwrap();
-    let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+    let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     let m = cs.dem.build().unwrap();
@@ -407,7 +407,7 @@ fn springs_on_the_subgrade_widen_the_interface() {
         let sc = TrackScenario::from_toml(q, "t.toml", &scen("")).unwrap();
         let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
         let b = build(&sc, &dir, false).unwrap();
-        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+        let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
         std::fs::remove_dir_all(&dir).ok();
         cs
     };
@@ -493,7 +493,7 @@ fn end_wall_friction_reaches_the_end_walls() {
         let sc = TrackScenario::from_toml(q, "t.toml", &scen("")).unwrap();
         let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
         let b = build(&sc, &dir, false).unwrap();
-        let cs = coupling::solvers::CoupledScenario::read(&b.coupled).unwrap();
+        let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
         std::fs::remove_dir_all(&dir).ok();
         let end: Vec<f64> = cs
             .dem

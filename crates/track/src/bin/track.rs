@@ -5,7 +5,10 @@
 //!   (`scripts/run-coupled.sh`), figures and check (what `scripts/run-track.sh` does);
 //! - `track figures OUT`, `track check OUT [--json PATH]`: post-processing of a finished run;
 //! - `track verify [--full] [--resume] --out target/verify/track.json`: the quick (or the paper's) track
-//!   end to end and the validation cases.
+//!   end to end and the validation cases;
+//! - `track verify-coupling [--out target/verify/coupling.json]`: the coupling suite (both
+//!   solvers coupled in one process); `track bench-coupled SCEN [--steps N]`;
+//! - `track info SCEN KEY`: one key of a scenario file, for the scripts (which read no TOML).
 //!
 //! Exit codes: 2 bad scenario, 3 I/O, 1 other failures (a failed case in verify/check).
 
@@ -88,6 +91,24 @@ enum Cmd {
         #[arg(long)]
         resume: bool,
     },
+    /// The coupling verification suite: both solvers coupled in one process (in memory and
+    /// over loopback TCP) and against the Python stand-ins; writes its JSON report.
+    VerifyCoupling {
+        /// Report path.
+        #[arg(long, default_value = "target/verify/coupling.json")]
+        out: PathBuf,
+    },
+    /// Print one key of a scenario file (dotted, `name`, `track.load.ramp`; a string without
+    /// its quotes), for scripts: exit 2 naming the key when the file has none.
+    Info { scenario: PathBuf, key: String },
+    /// Communication share of a coupled step: both sides in this process over loopback TCP.
+    BenchCoupled {
+        /// Coupled scenario file.
+        scenario: PathBuf,
+        /// Coupled steps.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+    },
 }
 
 fn main() {
@@ -114,6 +135,15 @@ fn main() {
         Cmd::Supports { out } => cmd_supports(&out),
         Cmd::Ensemble { runs, json } => cmd_ensemble(&runs, json.as_deref()),
         Cmd::Verify { out, full, resume } => cmd_verify(&out, full, resume),
+        Cmd::VerifyCoupling { out } => track::verify_coupling::run(&out).and_then(|ok| {
+            if ok {
+                Ok(())
+            } else {
+                bail!("some coupling cases are outside their tolerance")
+            }
+        }),
+        Cmd::BenchCoupled { scenario, steps } => track::verify_coupling::bench(&scenario, steps),
+        Cmd::Info { scenario, key } => cmd_info(&scenario, &key),
     };
     if let Err(e) = r {
         eprintln!("track: error: {}", record::chain_message(e.as_ref()));
@@ -129,7 +159,9 @@ fn exit_code(e: &anyhow::Error) -> i32 {
                 _ => 2,
             };
         }
-        if c.downcast_ref::<track::scenario::ScenarioError>().is_some() {
+        if c.downcast_ref::<track::scenario::ScenarioError>().is_some()
+            || c.downcast_ref::<coupling::run::ScenarioError>().is_some()
+        {
             return 2;
         }
         if c.downcast_ref::<std::io::Error>().is_some() {
@@ -137,6 +169,32 @@ fn exit_code(e: &anyhow::Error) -> i32 {
         }
     }
     1
+}
+
+/// `track info SCENARIO KEY`: the key's value as the file states it.
+fn cmd_info(scenario: &Path, key: &str) -> Result<()> {
+    let text = std::fs::read_to_string(scenario)
+        .with_context(|| format!("reading {}", scenario.display()))?;
+    let parse = |msg: String| track::scenario::ScenarioError::Parse {
+        path: scenario.display().to_string(),
+        msg,
+    };
+    let root: toml::Table = toml::from_str(&text).map_err(|e| parse(e.to_string()))?;
+    let mut v: Option<&toml::Value> = None;
+    for (i, part) in key.split('.').enumerate() {
+        let t = if i == 0 {
+            Some(&root)
+        } else {
+            v.and_then(|x| x.as_table())
+        };
+        v = t.and_then(|t| t.get(part));
+    }
+    match v {
+        Some(toml::Value::String(s)) => println!("{s}"),
+        Some(v) => println!("{v}"),
+        None => return Err(parse(format!("no key {key}")).into()),
+    }
+    Ok(())
 }
 
 fn cmd_build(scenario: &Path, out: &Path, sets: &[String]) -> Result<track::build::Built> {

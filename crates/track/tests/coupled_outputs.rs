@@ -5,11 +5,12 @@
 //! while our history file is open inherits the file and HDF5's flock on it, which then
 //! outlives our close and the read-back fails ("unable to lock file").
 
-use coupling::solvers::{CoupledScenario, DemCoupled};
 use coupling::*;
+use dem_server::adapter::DemCoupled;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+use track::coupled::CoupledScenario;
 
 mod common;
 use common::{finish, serve, serve_with, TOKEN};
@@ -21,7 +22,7 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 }
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -74,7 +75,7 @@ fn resume_continues_bit_identically() {
     std::fs::write(&scen, text).unwrap();
     let sc = CoupledScenario::read(&scen).unwrap();
     // no complete checkpoint yet: the error names the folder
-    let e = coupling::solvers::newest_checkpoint(&b.join("checkpoints"))
+    let e = coupling::run::newest_checkpoint(&b.join("checkpoints"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("--resume") && e.contains("checkpoints"), "{e}");
@@ -82,14 +83,14 @@ fn resume_continues_bit_identically() {
         let extra: &[&str] = if resume { &["--resume"] } else { &[] };
         let (g, addr) = serve_with(&scen, out, 20.0, extra);
         let n = if resume {
-            Some(coupling::solvers::newest_checkpoint(&out.join("checkpoints")).unwrap())
+            Some(coupling::run::newest_checkpoint(&out.join("checkpoints")).unwrap())
         } else {
             None
         };
         let carried = n.and_then(|n| {
-            coupling::solvers::take_history(out, "dem", n, sc.coupling.history_every).unwrap()
+            coupling::run::take_history(out, "dem", n, sc.coupling.history_every).unwrap()
         });
-        let mut d = DemCoupled::new(&sc, Some(out)).unwrap();
+        let mut d = sc.dem_side(Some(out)).unwrap();
         d.checkpoint_dir = Some(out.join("checkpoints"));
         if let Some(n) = n {
             DemSide::restore(&mut d, &checkpoint_tag(n)).unwrap();
@@ -121,7 +122,7 @@ fn resume_continues_bit_identically() {
         std::fs::copy(a.join("checkpoints").join(f), b.join("checkpoints").join(f)).unwrap();
     }
     assert_eq!(
-        coupling::solvers::newest_checkpoint(&b.join("checkpoints")).unwrap(),
+        coupling::run::newest_checkpoint(&b.join("checkpoints")).unwrap(),
         1000
     );
     run(&b, true);
@@ -162,7 +163,7 @@ fn serve_runs_with_our_dem_client_and_writes_outputs() {
     let scen = quick_variant(&dir, 0.01);
     let (g, addr) = serve(&scen, &dir, 10.0);
     let sc = CoupledScenario::read(&scen).unwrap();
-    let mut d = DemCoupled::new(&sc, Some(&dir)).unwrap();
+    let mut d = sc.dem_side(Some(&dir)).unwrap();
     d.begin().unwrap();
     let cfg = dem_cfg(&sc, &d);
     let s = connect_and_run_dem(addr, &opts(), &mut d, &cfg).unwrap();
@@ -226,7 +227,7 @@ fn server_killed_mid_run() {
     let sc = CoupledScenario::read(&scen).unwrap();
     let steps = AtomicU64::new(0);
     let mut side = Counting {
-        inner: DemCoupled::new(&sc, Some(&dir)).unwrap(),
+        inner: sc.dem_side(Some(&dir)).unwrap(),
         steps: &steps,
     };
     let cfg = dem_cfg(&sc, &side.inner);

@@ -1,11 +1,15 @@
-//! Issue 4's verification cases with the real solvers (feature `solvers`), shared by
-//! `fdm-server verify-coupling` and the tests (the same tolerances).
+//! The coupling verification cases with the real solvers (both sides in one process, through
+//! the servers' own adapters), shared by `track verify-coupling` and the tests (the same
+//! tolerances).
 
-use crate::solvers::{CoupledScenario, DemCoupled, FdmCoupled, Row};
-use crate::{
+use crate::coupled::CoupledScenario;
+use coupling::run::Row;
+use coupling::{
     connect_and_run_dem, mapping::uniform_pressure_forces, run_in_process, serve_fdm_tcp, FdmSide,
     Schedule, SideConfig, TcpOptions, TcpServer,
 };
+use dem_server::adapter::DemCoupled;
+use fdm_server::adapter::FdmCoupled;
 use record::Case;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -33,8 +37,8 @@ fn cfgs(sc: &CoupledScenario, f: &FdmCoupled, d: &DemCoupled) -> (SideConfig, Si
 }
 
 fn sides(sc: &CoupledScenario) -> R<(FdmCoupled, DemCoupled)> {
-    let mut f = FdmCoupled::new(sc, None, &mut |_| {})?;
-    let mut d = DemCoupled::new(sc, None)?;
+    let mut f = sc.fdm_side(None, &mut |_| {})?;
+    let mut d = sc.dem_side(None)?;
     f.begin()?;
     d.begin()?;
     Ok((f, d))
@@ -133,7 +137,8 @@ pub fn multirate_restart_bit_identical(root: &Path) -> R<Case> {
 fn restart_identical(root: &Path, k: u64) -> R<Case> {
     let mut sc = quick_scenario(root, 0.04)?;
     if k > 1 {
-        sc.dem.run.dt = sc.fdm_dt() / k as f64;
+        // the DEM at a k-th of the exchange step
+        sc.coupling.dt /= k as f64;
         sc.coupling.dem_substeps = k;
     }
     let n = sc.steps();
@@ -146,9 +151,9 @@ fn restart_identical(root: &Path, k: u64) -> R<Case> {
     let (mut f2, mut d2) = sides(&sc)?;
     f2.store = f1.store.clone();
     d2.store = d1.store.clone();
-    let tag = crate::checkpoint_tag(half);
+    let tag = coupling::checkpoint_tag(half);
     FdmSide::restore(&mut f2, &tag)?;
-    crate::DemSide::restore(&mut d2, &tag)?;
+    coupling::DemSide::restore(&mut d2, &tag)?;
     f2.rows.clear();
     d2.rows.clear();
     let (cf, cd) = cfgs(&sc, &f2, &d2);
@@ -186,6 +191,7 @@ fn block_scenario(dt: f64, duration: f64, density: f64, local_damping: f64) -> R
     let text = format!(
         r#"
 [coupling]
+dt = {dt:e}
 duration = {duration:e}
 slice_thickness = 1.3
 x_range = [-0.6, 0.6]
@@ -206,7 +212,6 @@ name = "soil"
 thickness = 1.0
 material = "soil"
 [fdm.solver]
-dt = {dt:e}
 mode = "small"
 threads = 1
 [fdm.gravity]
@@ -215,11 +220,8 @@ g = [0.0, 0.0]
 ratio = 0.2
 frequency = 30.0
 [dem.run]
-dt = {dt:e}
-duration = {duration:e}
 gravity = [0.0, -9.81]
 local_damping = {local_damping:e}
-output_dir = "unused"
 [[dem.materials]]
 name = "steel"
 density = {density:e}
@@ -241,7 +243,6 @@ disks = [{disks}]
 
 /// Multi-rate coupling (`coupling.dem_substeps` = k): the FDM steps at k times the DEM's dt.
 pub fn multirate(sc: &mut CoupledScenario, k: u64) {
-    sc.fdm.solver.dt = Some(k as f64 * sc.dem.run.dt);
     sc.coupling.dem_substeps = k;
 }
 
@@ -387,7 +388,7 @@ fn winkler_run(
     // density: a 1000 kg block
     let mut sc = block_scenario(dt, steps as f64 * dt, 7800.0, local_damping)?;
     sc.coupling.history_every = 1;
-    let mut d = DemCoupled::new(&sc, None)?;
+    let mut d = sc.dem_side(None)?;
     let b = d.world.bodies.mass.len() - 1;
     let m = d.world.bodies.mass[b];
     let out =
@@ -475,12 +476,12 @@ pub fn python_pressure_client(root: &Path) -> R<Case> {
         .stderr(Stdio::piped())
         .spawn()?;
     let mut guard = Guard(Some(child));
-    let mut f = FdmCoupled::new(&sc, None, &mut |_| {})?;
+    let mut f = sc.fdm_side(None, &mut |_| {})?;
     let cf = SideConfig::new("fdm verify", dt, 1.3, TOKEN);
     serve_fdm_tcp(&server, &mut f, &cf, &sc.schedule())?;
     guard.wait_ok()?;
     // standalone: the same traction inside the FDM, no coupling
-    let mut alone = FdmCoupled::new(&sc, None, &mut |_| {})?;
+    let mut alone = sc.fdm_side(None, &mut |_| {})?;
     let segs = alone.interface().segments;
     let x0 = alone.interface().coords;
     let mut force = vec![[0.0; 2]; alone.gps.len()];
@@ -569,16 +570,16 @@ impl FdmSide for EnergyFdm {
     fn apply_forces(&mut self, f: &[[f64; 2]]) {
         self.inner.apply_forces(f)
     }
-    fn advance(&mut self) -> Result<(), crate::SideError> {
+    fn advance(&mut self) -> Result<(), coupling::SideError> {
         self.inner.advance()?;
         let e = self.energy();
         self.e.push(e);
         Ok(())
     }
-    fn checkpoint(&mut self, t: &str) -> Result<(), crate::SideError> {
+    fn checkpoint(&mut self, t: &str) -> Result<(), coupling::SideError> {
         self.inner.checkpoint(t)
     }
-    fn restore(&mut self, t: &str) -> Result<(), crate::SideError> {
+    fn restore(&mut self, t: &str) -> Result<(), coupling::SideError> {
         self.inner.restore(t)
     }
 }
@@ -594,20 +595,20 @@ struct EnergyDem {
     free: Vec<bool>,
 }
 
-impl crate::DemSide for EnergyDem {
+impl coupling::DemSide for EnergyDem {
     fn step(&self) -> u64 {
         self.inner.step()
     }
     fn set_up_interface(
         &mut self,
         d: &proto::InterfaceDescription,
-    ) -> Result<(), crate::SideError> {
+    ) -> Result<(), coupling::SideError> {
         self.inner.set_up_interface(d)
     }
     fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
         self.inner.set_interface(c, v)
     }
-    fn advance(&mut self) -> Result<(), crate::SideError> {
+    fn advance(&mut self) -> Result<(), coupling::SideError> {
         self.inner.advance()?;
         let w = &self.inner.world;
         let b = &w.bodies;
@@ -621,13 +622,13 @@ impl crate::DemSide for EnergyDem {
         self.free.push(self.inner.interface_contacts().is_empty());
         Ok(())
     }
-    fn interface_contacts(&self) -> Vec<crate::SegmentContact> {
+    fn interface_contacts(&self) -> Vec<coupling::SegmentContact> {
         self.inner.interface_contacts()
     }
-    fn checkpoint(&mut self, t: &str) -> Result<(), crate::SideError> {
+    fn checkpoint(&mut self, t: &str) -> Result<(), coupling::SideError> {
         self.inner.checkpoint(t)
     }
-    fn restore(&mut self, t: &str) -> Result<(), crate::SideError> {
+    fn restore(&mut self, t: &str) -> Result<(), coupling::SideError> {
         self.inner.restore(t)
     }
 }
@@ -707,11 +708,11 @@ pub fn energy_drift_dt(closed: bool, k: u64, dt: f64) -> R<EnergyDrift> {
     }
     let t = sc.coupling.slice_thickness;
     let mut f = EnergyFdm {
-        inner: FdmCoupled::new(&sc, None, &mut |_| {})?,
+        inner: sc.fdm_side(None, &mut |_| {})?,
         e: Vec::new(),
     };
     let mut d = EnergyDem {
-        inner: DemCoupled::new(&sc, None)?,
+        inner: sc.dem_side(None)?,
         kn: sc.coupling.kn,
         g: 9.81,
         e: Vec::new(),
@@ -753,7 +754,7 @@ pub fn energy_drift_dt(closed: bool, k: u64, dt: f64) -> R<EnergyDrift> {
 pub fn bench_tcp(
     sc: &CoupledScenario,
     steps: u64,
-) -> R<(crate::RunSummary, crate::RunSummary, usize, usize)> {
+) -> R<(coupling::RunSummary, coupling::RunSummary, usize, usize)> {
     let (mut f, mut d) = sides(sc)?;
     let (cf, cd) = cfgs(sc, &f, &d);
     let server = TcpServer::bind("127.0.0.1:0".parse()?, opts())?;

@@ -1,13 +1,19 @@
-//! `fdm-server verify-coupling`: issue 4's verification table (cases in `coupling::cases`).
+//! `track verify-coupling`: the coupling verification table (cases in
+//! [`crate::coupling_cases`], both sides in one process through the servers' adapters), and
+//! `track bench-coupled`: the communication share of a coupled step.
 
-use coupling::cases;
+use crate::coupled::CoupledScenario;
+use crate::coupling_cases as cases;
+use anyhow::Context;
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 type CaseFn<'a> =
     Box<dyn Fn() -> Result<record::Case, Box<dyn std::error::Error + Send + Sync>> + 'a>;
 
-pub fn run(out: &Path) -> anyhow::Result<u8> {
+/// Runs the suite, prints its table and writes its JSON report to `out`; true when every
+/// case passes.
+pub fn run(out: &Path) -> anyhow::Result<bool> {
     let t = Instant::now();
     let root = Path::new(".");
     let mut report = record::Report::new("coupling");
@@ -86,5 +92,33 @@ pub fn run(out: &Path) -> anyhow::Result<u8> {
         out.display(),
         t.elapsed().as_secs_f64()
     );
-    Ok(if report.all_pass() { 0 } else { 1 })
+    Ok(report.all_pass())
+}
+
+/// `bench-coupled`: per-step solver and wire time of both sides, and the communication share
+/// (fdm.wire - dem.solver) / (fdm.solver + fdm.wire) of a coupled step.
+pub fn bench(path: &Path, steps: u64) -> anyhow::Result<()> {
+    let sc = CoupledScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
+    let t0 = Instant::now();
+    let (f, d, zones, disks) = cases::bench_tcp(&sc, steps)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("scenario {}", path.display()))?;
+    let per = |x: Duration, n: u64| 1e6 * x.as_secs_f64() / n.max(1) as f64;
+    let (ft, dt) = (f.timings, d.timings);
+    let step = per(ft.solver + ft.wire, ft.steps);
+    let comm = per(ft.wire, ft.steps) - per(dt.solver, dt.steps);
+    println!(
+        "{}: {zones} zones, {disks} disks, {} steps over loopback TCP in {:.1} s (with set-up)",
+        path.display(),
+        ft.steps,
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "per step: coupled {step:.1} us = FDM solver {:.1} us + DEM solver {:.1} us + communication {comm:.1} us ({:.1} %); DEM wire {:.1} us",
+        per(ft.solver, ft.steps),
+        per(dt.solver, dt.steps),
+        100.0 * comm / step,
+        per(dt.wire, dt.steps)
+    );
+    Ok(())
 }

@@ -1,5 +1,6 @@
 //! What the fdm-server process tests share: the run token, a guard that kills a server left
-//! running by a failed test, and spawning `fdm-server serve` on an ephemeral port.
+//! running by a failed test, the `fdm-server` executable, and spawning `fdm-server serve` on an
+//! ephemeral port.
 
 // each test file uses part of this module
 #![allow(dead_code)]
@@ -9,6 +10,25 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
 pub const TOKEN: &str = "cli-test-token";
+
+/// The `fdm-server` executable of this build (target/<profile>/fdm-server, beside this test's
+/// folder `deps`): these tests run our DEM side in-process against the real server process,
+/// which only a crate linking both solvers can (fdm-server itself links no DEM). `cargo test
+/// -p fdm-server -p track` or `cargo test --workspace` builds it.
+pub fn fdm_server_bin() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("the test executable's path");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/<profile>/deps/<test>");
+    let bin = dir.join(format!("fdm-server{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} not found: build it first (cargo build --release -p fdm-server)",
+        bin.display()
+    );
+    bin
+}
 
 /// Kills the child if a test fails before it exits.
 pub struct Guard(pub Option<Child>);
@@ -33,7 +53,7 @@ pub fn serve_with(
     timeout: f64,
     extra: &[&str],
 ) -> (Guard, std::net::SocketAddr) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fdm-server"))
+    let mut child = Command::new(fdm_server_bin())
         .arg("serve")
         .arg(scenario)
         .args(["--listen", "127.0.0.1:0", "--timeout", &timeout.to_string()])

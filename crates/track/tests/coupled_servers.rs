@@ -2,19 +2,21 @@
 //! `fdm-server verify-coupling`), and the faults, with `fdm-server serve` spawned as a process
 //! on an ephemeral loopback port against our DEM client or the Python stand-in client.
 
-use coupling::cases;
-use coupling::solvers::{CoupledScenario, DemCoupled, FdmCoupled};
 use coupling::*;
+use dem_server::adapter::DemCoupled;
+use fdm_server::adapter::FdmCoupled;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+use track::coupled::CoupledScenario;
+use track::coupling_cases as cases;
 
 mod common;
 use common::{finish, serve, serve_with, Guard, TOKEN};
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn assert_pass(c: record::Case) {
@@ -78,21 +80,14 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// quick.toml with another duration (and optionally another DEM dt), written to `dir`.
-fn quick_variant(dir: &Path, duration: f64, dem_dt: Option<f64>) -> PathBuf {
+/// quick.toml with another duration, written to `dir`.
+fn quick_variant(dir: &Path, duration: f64) -> PathBuf {
     let text = std::fs::read_to_string(root().join("scenarios/coupled/quick.toml")).unwrap();
-    let mut text = text.replacen(
+    let text = text.replacen(
         "duration = 0.3            # s: ballast",
         &format!("duration = {duration:e} # s: ballast"),
         1,
     );
-    if let Some(dt) = dem_dt {
-        text = text.replacen(
-            "dt = 2e-5                 # s; the stable limit of the ballast",
-            &format!("dt = {dt:e} # s; the stable limit of the ballast"),
-            1,
-        );
-    }
     let p = dir.join("scenario.toml");
     std::fs::write(&p, text).unwrap();
     p
@@ -160,7 +155,7 @@ fn client_killed_mid_run() {
         return;
     }
     let dir = tmp("killed-client");
-    let scen = quick_variant(&dir, 5.0, None);
+    let scen = quick_variant(&dir, 5.0);
     let (g, addr) = serve(&scen, &dir, 3.0);
     let mut client = Guard(Some(
         Command::new("python3")
@@ -190,10 +185,12 @@ fn client_killed_mid_run() {
 #[test]
 fn dt_mismatch_refused() {
     let dir = tmp("dt");
-    let scen = quick_variant(&dir, 0.01, Some(1e-5));
+    let scen = quick_variant(&dir, 0.01);
     let (g, addr) = serve(&scen, &dir, 5.0);
-    let sc = CoupledScenario::read(&scen).unwrap();
-    let mut d = DemCoupled::new(&sc, None).unwrap();
+    // the file states one step for both sides: the DEM side's is changed after reading it
+    let mut sc = CoupledScenario::read(&scen).unwrap();
+    sc.coupling.dt = 1e-5;
+    let mut d = sc.dem_side(None).unwrap();
     let cfg = dem_cfg(&sc, &d);
     let e = connect_and_run_dem(addr, &opts(), &mut d, &cfg).unwrap_err();
     assert!(e.to_string().contains("time step mismatch"), "{e}");
@@ -206,7 +203,7 @@ fn dt_mismatch_refused() {
 #[test]
 fn wrong_role_refused() {
     let dir = tmp("role");
-    let scen = quick_variant(&dir, 0.01, None);
+    let scen = quick_variant(&dir, 0.01);
     let (g, addr) = serve(&scen, &dir, 2.0);
     let mut t = TcpTransport::connect(addr, &opts()).unwrap();
     t.send(&proto::Message::Hello(proto::Hello {
@@ -234,10 +231,10 @@ fn wrong_role_refused() {
 #[test]
 fn nan_force_refused() {
     let sc = cases::quick_scenario(&root(), 0.01).unwrap();
-    let mut f = FdmCoupled::new(&sc, None, &mut |_| {}).unwrap();
+    let mut f = sc.fdm_side(None, &mut |_| {}).unwrap();
     let steps = AtomicU64::new(0);
     let mut d = Counting {
-        inner: DemCoupled::new(&sc, None).unwrap(),
+        inner: sc.dem_side(None).unwrap(),
         steps: &steps,
         nan_at: Some(50),
     };
@@ -296,8 +293,8 @@ fn nan_coordinates_refused() {
         }
     }
     let sc = cases::quick_scenario(&root(), 0.01).unwrap();
-    let mut f = Poisoned(FdmCoupled::new(&sc, None, &mut |_| {}).unwrap());
-    let mut d = DemCoupled::new(&sc, None).unwrap();
+    let mut f = Poisoned(sc.fdm_side(None, &mut |_| {}).unwrap());
+    let mut d = sc.dem_side(None).unwrap();
     let cf = SideConfig::new("f", f.0.dt, 2.6, TOKEN);
     let cd = SideConfig::new("d", d.dt, 2.6, TOKEN);
     let (a, b) = run_in_process(
@@ -323,7 +320,7 @@ fn bad_scenario_names_the_key() {
         .replacen("slice_thickness = 2.6", "slice_thickness = -1.0", 1);
     let p = dir.join("bad.toml");
     std::fs::write(&p, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_fdm-server"))
+    let out = Command::new(common::fdm_server_bin())
         .arg("serve")
         .arg(&p)
         .env("DFCP_TOKEN", TOKEN)
@@ -341,7 +338,7 @@ fn bad_scenario_names_the_key() {
 #[test]
 fn restart_from_checkpoint_files_is_bit_identical() {
     let dir = tmp("restart-files");
-    let scen = quick_variant(&dir, 0.04, None);
+    let scen = quick_variant(&dir, 0.04);
     let text = std::fs::read_to_string(&scen).unwrap().replacen(
         "history_every = 50",
         "checkpoint_every = 1000\nhistory_every = 50",
@@ -356,7 +353,7 @@ fn restart_from_checkpoint_files_is_bit_identical() {
             None => Vec::new(),
         };
         let (g, addr) = serve_with(&scen, &dir, 20.0, &extra);
-        let mut d = DemCoupled::new(&sc, None).unwrap();
+        let mut d = sc.dem_side(None).unwrap();
         d.checkpoint_dir = Some(dir.join("checkpoints"));
         if let Some(n) = restart {
             DemSide::restore(&mut d, &checkpoint_tag(n)).unwrap();

@@ -3,11 +3,11 @@
 //! takes STEPS steps with a rebuild forced in each, then prints the stage times and a hash of
 //! the contact lists (so two builds of the rebuild can be compared for identical lists).
 //!
-//! `cargo run --release -p coupling --features solvers --example rebuild_cost --
+//! `cargo run --release -p dem-server --example rebuild_cost --
 //!  OUT/coupled.toml OUT/checkpoints N [STEPS]`
 
-use coupling::solvers::{CoupledScenario, DemCoupled};
 use coupling::DemSide;
+use dem_server::adapter::{DemCoupled, DemScenario};
 use std::hash::{Hash, Hasher};
 use std::path::PathBuf;
 
@@ -16,9 +16,9 @@ fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     if a.len() < 4 {
         return Err("usage: rebuild_cost COUPLED.toml CHECKPOINT_DIR N [STEPS]".into());
     }
-    let sc = CoupledScenario::read(std::path::Path::new(&a[1]))?;
+    let sc = DemScenario::read(std::path::Path::new(&a[1]))?;
     let steps: usize = a.get(4).map(|s| s.parse()).transpose()?.unwrap_or(20);
-    let mut side = DemCoupled::new(&sc, None)?;
+    let mut side = DemCoupled::new(&sc.coupling, &sc.dem, sc.wheel.as_ref(), None)?;
     side.checkpoint_dir = Some(PathBuf::from(&a[2]));
     side.restore(&coupling::checkpoint_tag(a[3].parse()?))?;
     let t0 = std::time::Instant::now();

@@ -1,10 +1,10 @@
-#![cfg(feature = "solvers")]
 //! The DEM/FDM history channels a coupled track run needs (issue 7, TRACK-CONTRACT.md):
 //! sensors, wheel forces and positions, rail bending moments, FDM lines.
 
-use coupling::solvers::{CoupledScenario, DemCoupled};
 use coupling::DemSide;
+use dem_server::adapter::DemCoupled;
 use std::path::PathBuf;
+use track::coupled::CoupledScenario;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -31,9 +31,6 @@ pub fn with_dem(dem: &str) -> String {
 
 pub const DEM: &str = r#"
 [dem.run]
-dt = 1e-6
-duration = 0.01
-output_dir = "target/tmp"
 
 [[dem.materials]]
 name = "concrete"
@@ -89,7 +86,7 @@ fn col(d: &DemCoupled, name: &str) -> usize {
 #[test]
 fn sensor_and_wheel_channels() {
     let sc = CoupledScenario::from_toml(&with_dem(DEM)).unwrap();
-    let mut d = DemCoupled::new(&sc, None).unwrap();
+    let mut d = sc.dem_side(None).unwrap();
     d.begin().unwrap();
     for _ in 0..2000 {
         d.advance().unwrap();
@@ -142,7 +139,7 @@ fn fdm_line_syy_under_gravity() {
         "{q}\n[[fdm.lines]]\nname = \"deep\"\nfrom = [-0.975, -0.525]\nto = [0.975, -0.525]\nn = 40\n\n[[fdm.lines]]\nname = \"one\"\nfrom = [0.0, -0.125]\nto = [0.0, -0.125]\nn = 1\n"
     );
     let sc = CoupledScenario::from_toml(&text).unwrap();
-    let mut f = coupling::solvers::FdmCoupled::new(&sc, None, &mut |_| {}).unwrap();
+    let mut f = sc.fdm_side(None, &mut |_| {}).unwrap();
     f.begin().unwrap();
     let row = &f.rows[0].1;
     assert_eq!(row.len(), f.channels.len());
@@ -176,7 +173,7 @@ fn fdm_line_errors_name_the_key() {
     let q = std::fs::read_to_string(root().join("scenarios/coupled/quick.toml")).unwrap();
     let e = |extra: &str| {
         CoupledScenario::from_toml(&format!("{q}\n{extra}"))
-            .and_then(|sc| coupling::solvers::FdmCoupled::new(&sc, None, &mut |_| {}).map(|_| ()))
+            .and_then(|sc| sc.fdm_side(None, &mut |_| {}).map(|_| ()))
             .err()
             .unwrap()
             .to_string()
@@ -198,7 +195,7 @@ fn snapshots_carry_accelerations_and_force_chains() {
     std::fs::remove_dir_all(&dir).ok();
     let sc = CoupledScenario::from_toml(&with_dem(DEM)).unwrap();
     assert_eq!(sc.coupling.snapshot_every, 1000);
-    let mut d = DemCoupled::new(&sc, Some(&dir)).unwrap();
+    let mut d = sc.dem_side(Some(&dir)).unwrap();
     d.begin().unwrap();
     for _ in 0..1000 {
         d.advance().unwrap();
@@ -214,7 +211,7 @@ fn snapshots_carry_accelerations_and_force_chains() {
     assert!(c0.contains("NumberOfCells=\"8\""), "{}", &c0[..400]);
     let c1 = text(&read("dem_contacts_00001.vtu"));
     assert!(c1.contains("Name=\"force\"") && c1.contains("Name=\"kind\""));
-    let piece = coupling::solvers::contact_piece(&d.world);
+    let piece = dem_server::adapter::contact_piece(&d.world);
     let nb = piece.cell_data[1]
         .values
         .iter()
@@ -223,11 +220,7 @@ fn snapshots_carry_accelerations_and_force_chains() {
     assert_eq!(nb, 8);
     assert!(c1.contains(&format!("NumberOfCells=\"{}\"", piece.n_cells())));
     assert!(text(&read("dem_contacts.pvd")).contains("dem_contacts_00001.vtu"));
-    let f = fdm::run::snapshot(
-        &coupling::solvers::FdmCoupled::new(&sc, None, &mut |_| {})
-            .unwrap()
-            .model,
-    );
+    let f = fdm::run::snapshot(&sc.fdm_side(None, &mut |_| {}).unwrap().model);
     assert!(f
         .point_data
         .iter()
@@ -240,7 +233,7 @@ fn snapshots_carry_accelerations_and_force_chains() {
 fn coupled_errors_name_the_full_key() {
     let e = |dem: &str| {
         CoupledScenario::from_toml(&with_dem(dem))
-            .and_then(|sc| DemCoupled::new(&sc, None).map(|_| ()))
+            .and_then(|sc| sc.dem_side(None).map(|_| ()))
             .err()
             .unwrap()
             .to_string()
@@ -260,7 +253,7 @@ fn coupled_errors_name_the_full_key() {
     let m = CoupledScenario::from_toml(&format!(
         "{q}\n[[fdm.lines]]\nname = \"s\"\nfrom = [0.0, -0.1]\nto = [9.0, -0.1]\nn = 3\n"
     ))
-    .and_then(|sc| coupling::solvers::FdmCoupled::new(&sc, None, &mut |_| {}).map(|_| ()))
+    .and_then(|sc| sc.fdm_side(None, &mut |_| {}).map(|_| ()))
     .err()
     .unwrap()
     .to_string();
@@ -278,7 +271,7 @@ fn sprung_on_interface() -> DemCoupled {
          [[dem.springs]]\nrail_disk = 8\nk = 1e6\nc = 2e3\nfootprint = 0.2\n"
     );
     let sc = CoupledScenario::from_toml(&with_dem(&dem)).unwrap();
-    DemCoupled::new(&sc, None).unwrap()
+    sc.dem_side(None).unwrap()
 }
 
 /// A flat interface of `n` points from x = -1 to 1 m at height y.
