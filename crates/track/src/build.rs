@@ -19,9 +19,9 @@
 //!   (Eq. 8), viscous-spring boundary (Eq. 9-10), Rayleigh damping (Eq. 11-13); the interface
 //!   is the block surface between the end walls.
 //!
-//! New DEM/FDM keys (fasteners, springs, rail moments, FDM lines) are emitted when the
-//! linked `dem` / `fdm` crates accept them ([`Caps`]); otherwise the builder falls back to
-//! what exists (fastener disks inside the sleeper clumps, pinned rail supports) and says so.
+//! The DEM part uses the DEM's track keys (`[[dem.fasteners]]`, `[[dem.springs]]`, `[dem.rail]
+//! record_moments`, `[[dem.sensors]]`), the FDM part `[[fdm.lines]]`: the linked solver crates
+//! define them, so they are written unconditionally.
 
 use crate::loads::{moving_load, run_vtdm, with_stabilising_passes, LoadError, MovingLoad};
 use crate::meta::{SensorNames, SurfaceLine, Thickness, TrackMeta};
@@ -61,48 +61,6 @@ pub enum BuildError {
     Meta(#[from] crate::meta::MetaError),
 }
 
-/// Which of the new coupled-scenario keys the linked solver crates accept.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Caps {
-    /// `[[dem.fasteners]]`.
-    pub fasteners: bool,
-    /// `[[dem.springs]]`.
-    pub springs: bool,
-    /// `[dem.rail] record_moments`.
-    pub record_moments: bool,
-    /// `[[dem.sensors]]`.
-    pub sensors: bool,
-    /// `[[fdm.lines]]`.
-    pub fdm_lines: bool,
-}
-
-const DEM_MIN: &str = "[run]\ndt = 1.0\nduration = 1.0\noutput_dir = \"x\"\n";
-const FDM_MIN: &str = "[mesh]\nwidth = 1.0\nzones_x = 2\nzone_size_y = 0.5\n\
-[[materials]]\nname = \"a\"\ndensity = 1.0\nyoung = 1.0\npoisson = 0.2\n\
-[[layers]]\nname = \"a\"\nthickness = 1.0\nmaterial = \"a\"\n";
-
-impl Caps {
-    /// Probes the linked `dem` and `fdm` scenario parsers.
-    pub fn probe() -> Caps {
-        let dem = |extra: &str| {
-            toml::from_str::<dem::scenario::Scenario>(&format!("{DEM_MIN}{extra}")).is_ok()
-        };
-        Caps {
-            fasteners: dem(
-                "[[fasteners]]\nclump = \"a\"\nrail_disk = 0\nradius = 0.02\n\
-                 density = 3184.0\nkn = 1.2e8\nks = 1.2e8\nstrength = 1e10\nthickness = 1.0\n",
-            ),
-            springs: dem("[[springs]]\nrail_disk = 0\nk = 1e7\nc = 1e4\n"),
-            record_moments: dem("[rail]\nn = 2\nx0 = 0.0\nrecord_moments = true\n"),
-            sensors: dem("[[sensors]]\nname = \"a\"\nrail_disk = 0\n"),
-            fdm_lines: toml::from_str::<fdm::scenario::Scenario>(&format!(
-                "{FDM_MIN}[[lines]]\nname = \"s\"\nfrom = [0.0, 0.0]\nto = [1.0, 0.0]\nn = 2\n"
-            ))
-            .is_ok(),
-        }
-    }
-}
-
 /// What `build` produced.
 #[derive(Debug, Clone)]
 pub struct Built {
@@ -110,8 +68,6 @@ pub struct Built {
     pub coupled: PathBuf,
     /// OUT/track-meta.json.
     pub meta: TrackMeta,
-    /// The solver features used.
-    pub caps: Caps,
     /// Notes for the user (fallbacks, the dt rule).
     pub notes: Vec<String>,
     /// Disks of the DEM model (ballast, sleepers, rail).
@@ -664,30 +620,45 @@ fn dem_part(
     bed: &Bed,
     geo: &Geometry,
     load: &MovingLoad,
-    caps: Caps,
-    dt: f64,
-    duration: f64,
-    out: &Path,
     notes: &mut Vec<String>,
 ) -> Table {
-    let t = &sc.track;
     let tpl = ballast::sleeper::SleeperTemplate::build(&ballast::sleeper::SleeperSpec::type_iii())
         .expect("type III sleeper template");
     let mut dem = Table::new();
+    dem_run(&mut dem, sc);
+    dem_materials_walls(&mut dem, sc, bed, geo, &tpl);
+    dem_clumps(&mut dem, sc, bed, geo, &tpl);
+    dem_rail(&mut dem, sc, geo, load, notes);
+    dem_moving_load(&mut dem, load);
+    dem_sensors(&mut dem, sc, geo);
+    dem
+}
+
+/// `[dem.run]` (its step, duration and output folder are `[coupling]`'s).
+fn dem_run(dem: &mut Table, sc: &TrackScenario) {
+    let t = &sc.track;
     dem.insert(
         "run".into(),
         tbl(vec![
-            ("dt", f(dt)),
-            ("duration", f(duration)),
             ("gravity", p2([0.0, -9.81])),
             ("local_damping", f(0.0)),
             ("skin", f((0.05 * t.bed.disk_radius).max(2e-4))),
             // a stone below the subgrade surface (y = 0) by more than its largest size has
             // left the model through a gap at the walls: held, not left to fall for ever
             ("freeze_below", f(-FREEZE_DEPTH)),
-            ("output_dir", s(&out.display().to_string())),
         ]),
     );
+}
+
+/// `[[dem.materials]]` (ballast, sleeper) and the two end walls.
+fn dem_materials_walls(
+    dem: &mut Table,
+    sc: &TrackScenario,
+    bed: &Bed,
+    geo: &Geometry,
+    tpl: &ballast::sleeper::SleeperTemplate,
+) {
+    let t = &sc.track;
     let mat = |name: &str, density: f64, kn: f64, ks: f64, mu: f64, d: f64| {
         tbl(vec![
             ("name", s(name)),
@@ -700,7 +671,7 @@ fn dem_part(
         ])
     };
     let b = &t.bed;
-    let mut mats = vec![
+    let mats = vec![
         mat(
             "ballast",
             bed.disk_density,
@@ -718,16 +689,6 @@ fn dem_part(
             b.damping,
         ),
     ];
-    if !caps.fasteners {
-        mats.push(mat(
-            "fastener",
-            t.fasteners.density,
-            t.fasteners.kn,
-            t.fasteners.ks,
-            b.friction,
-            b.damping,
-        ));
-    }
     dem.insert("materials".into(), arr(mats));
     let [xl, xr] = geo.bed_x;
     let wall = |name: &str, from: [f64; 2], to: [f64; 2]| {
@@ -752,6 +713,17 @@ fn dem_part(
             wall("right", [xr, -0.1], [xr, b.wall_height]),
         ]),
     );
+}
+
+/// `[[dem.clumps]]`: the stones of the bed, then the sleepers.
+fn dem_clumps(
+    dem: &mut Table,
+    sc: &TrackScenario,
+    bed: &Bed,
+    geo: &Geometry,
+    tpl: &ballast::sleeper::SleeperTemplate,
+) {
+    let b = &sc.track.bed;
     let mut clumps = Vec::with_capacity(bed.stones.len() + geo.sleepers.len());
     for (k, st) in bed.stones.iter().enumerate() {
         clumps.push(tbl(vec![
@@ -769,13 +741,7 @@ fn dem_part(
         ]));
     }
     for (k, sl) in geo.sleepers.iter().enumerate() {
-        let mut disks: Vec<Value> = sl.disks.iter().map(|d| fa(d)).collect();
-        if !caps.fasteners {
-            // fallback: the fastener disk as a member of the sleeper clump (rigidly bonded,
-            // paper 2.1.2), the rail resting on it by contact
-            let xr = geo.rail_x0 + sl.rail_disk as f64 * RAIL_SPACING;
-            disks.push(fa(&[xr, sl.top + sl.fastener_r, sl.fastener_r]));
-        }
+        let disks: Vec<Value> = sl.disks.iter().map(|d| fa(d)).collect();
         clumps.push(tbl(vec![
             ("name", s(&format!("sleeper_{k}"))),
             ("material", s("sleeper")),
@@ -784,34 +750,32 @@ fn dem_part(
         ]));
     }
     dem.insert("clumps".into(), arr(clumps));
-    if !caps.fasteners {
-        notes.push(
-            "dem has no [[dem.fasteners]] yet: fastener disks are members of the sleeper clumps and the rail rests on them by contact (no bond)".into(),
-        );
-    }
+}
+
+/// `[dem.rail]`, `[[dem.fasteners]]` (one per sleeper) and the rail's supports beyond the bed
+/// (`[[dem.springs]]`).
+fn dem_rail(
+    dem: &mut Table,
+    sc: &TrackScenario,
+    geo: &Geometry,
+    load: &MovingLoad,
+    notes: &mut Vec<String>,
+) {
+    let t = &sc.track;
     let mut rail = vec![
         ("n", i(t.rail.disks as u64)),
         ("x0", f(geo.rail_x0)),
         ("y", f(geo.rail_y)),
     ];
-    let pinned =
-        t.rail.support == Support::Pinned || (t.rail.support == Support::Springs && !caps.springs);
-    if pinned && !geo.supports.is_empty() {
+    if t.rail.support == Support::Pinned && !geo.supports.is_empty() {
         rail.push((
             "pinned",
             arr(geo.supports.iter().map(|&k| i(k as u64)).collect()),
         ));
-        if t.rail.support == Support::Springs {
-            notes.push("dem has no [[dem.springs]] yet: the rail beyond the bed is pinned at the continued sleeper positions".into());
-        }
     }
-    if caps.record_moments {
-        rail.push(("record_moments", Value::Boolean(true)));
-    } else {
-        notes.push("dem has no [dem.rail] record_moments yet: no rail moment channels".into());
-    }
+    rail.push(("record_moments", Value::Boolean(true)));
     dem.insert("rail".into(), tbl(rail));
-    if caps.fasteners {
+    {
         let fa_t = &t.fasteners;
         let list = geo
             .sleepers
@@ -837,7 +801,7 @@ fn dem_part(
             .collect();
         dem.insert("fasteners".into(), arr(list));
     }
-    if caps.springs && t.rail.support == Support::Springs && !geo.supports.is_empty() {
+    if t.rail.support == Support::Springs && !geo.supports.is_empty() {
         let on_subgrade = t.rail.support_on == SupportBase::Subgrade;
         let k = match t.rail.support_k {
             Auto::Auto => load.support_k,
@@ -872,6 +836,10 @@ fn dem_part(
             }
         ));
     }
+}
+
+/// `[dem.moving_load]`: the wheels' force histories.
+fn dem_moving_load(dem: &mut Table, load: &MovingLoad) {
     dem.insert(
         "moving_load".into(),
         tbl(vec![
@@ -893,7 +861,12 @@ fn dem_part(
             ),
         ]),
     );
-    if caps.sensors {
+}
+
+/// `[[dem.sensors]]`: rail, sleeper and two ballast points under the middle sleeper.
+fn dem_sensors(dem: &mut Table, sc: &TrackScenario, geo: &Geometry) {
+    let t = &sc.track;
+    {
         let mid = t.sleepers.count / 2;
         let ms = &geo.sleepers[mid];
         let names = SensorNames::default();
@@ -918,14 +891,40 @@ fn dem_part(
                 ]),
             ]),
         );
-    } else {
-        notes.push("dem has no [[dem.sensors]] yet".into());
     }
-    dem
+}
+
+/// The stable steps of both sides and the bed's weight ([`crate::autodt::limits`]) of the
+/// compiled parts. The solvers' scenario formats want a step and the DEM's a duration and an
+/// output folder, which a coupled file states in `[coupling]`: the limits' copies get the
+/// run's duration and a placeholder step and folder (the stable-step estimates and the
+/// weight read neither).
+fn stable_limits(
+    dem_t: &Table,
+    fdm_t: &Table,
+    bed_x: [f64; 2],
+    duration: f64,
+) -> Result<crate::autodt::Limits, BuildError> {
+    const PLACEHOLDER_DT: f64 = 1e-9;
+    let mut dem_c = dem_t.clone();
+    if let Some(Value::Table(run)) = dem_c.get_mut("run") {
+        run.insert("dt".into(), f(PLACEHOLDER_DT));
+        run.insert("duration".into(), f(duration));
+        run.insert("output_dir".into(), s("unused"));
+    }
+    let mut fdm_c = fdm_t.clone();
+    if let Some(Value::Table(solver)) = fdm_c.get_mut("solver") {
+        solver.insert("dt".into(), f(PLACEHOLDER_DT));
+    }
+    crate::autodt::limits(&dem_c, &fdm_c, bed_x).map_err(|msg| BuildError::Compiled {
+        path: "(stable steps)".into(),
+        msg,
+    })
 }
 
 /// The FDM block as tables.
-fn fdm_part(sc: &TrackScenario, caps: Caps, dt: f64, x_mid: f64, notes: &mut Vec<String>) -> Table {
+/// (Its step is `[coupling]`'s.)
+fn fdm_part(sc: &TrackScenario, x_mid: f64) -> Table {
     let g = &sc.track.subgrade;
     let mut fdm = Table::new();
     fdm.insert("name".into(), s(&format!("{}-fdm", sc.name)));
@@ -980,11 +979,7 @@ fn fdm_part(sc: &TrackScenario, caps: Caps, dt: f64, x_mid: f64, notes: &mut Vec
     fdm.insert("layers".into(), arr(layers));
     fdm.insert(
         "solver".into(),
-        tbl(vec![
-            ("mode", s("large")),
-            ("dt", f(dt)),
-            ("threads", i(g.threads as u64)),
-        ]),
+        tbl(vec![("mode", s("large")), ("threads", i(g.threads as u64))]),
     );
     fdm.insert(
         "damping".into(),
@@ -1010,7 +1005,7 @@ fn fdm_part(sc: &TrackScenario, caps: Caps, dt: f64, x_mid: f64, notes: &mut Vec
             ("at", p2([x_mid, -0.5 * g.zone_y])),
         ])]),
     );
-    if caps.fdm_lines {
+    {
         let l = surface_line(sc);
         fdm.insert(
             "lines".into(),
@@ -1021,8 +1016,6 @@ fn fdm_part(sc: &TrackScenario, caps: Caps, dt: f64, x_mid: f64, notes: &mut Vec
                 ("n", i(l.n as u64)),
             ])]),
         );
-    } else {
-        notes.push("fdm has no [[fdm.lines]] yet: no surface stress line".into());
     }
     fdm
 }
@@ -1043,7 +1036,6 @@ pub fn surface_line(sc: &TrackScenario) -> SurfaceLine {
 /// Compiles `sc` into `out` (coupled.toml, track-meta.json, bed.json).
 pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, BuildError> {
     std::fs::create_dir_all(out).map_err(io(out))?;
-    let caps = Caps::probe();
     let mut notes = Vec::new();
     let (bed, bed_note) = bed(sc, out, progress)?;
     notes.push(bed_note);
@@ -1125,25 +1117,11 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     };
     let mid = t.sleepers.count / 2;
     let x_mid = geo.sleepers[mid].x;
-    // a first pass at a small step to measure the stable steps of both sides
-    let probe_dt = 1e-9;
-    let dem_t = dem_part(
-        sc,
-        &bed,
-        &geo,
-        &load,
-        caps,
-        probe_dt,
-        duration,
-        out,
-        &mut Vec::new(),
-    );
-    let fdm_t = fdm_part(sc, caps, probe_dt, x_mid, &mut Vec::new());
-    let limits =
-        crate::autodt::limits(&dem_t, &fdm_t, geo.bed_x).map_err(|msg| BuildError::Compiled {
-            path: "(probe)".into(),
-            msg,
-        })?;
+    // both parts once, without a step (it is [coupling]'s); their notes after the step's
+    let mut part_notes = Vec::new();
+    let mut dem_t = dem_part(sc, &bed, &geo, &load, &mut part_notes);
+    let mut fdm_t = fdm_part(sc, x_mid);
+    let limits = stable_limits(&dem_t, &fdm_t, geo.bed_x, duration)?;
     let dt = match t.time.dt {
         Auto::Auto => crate::autodt::auto_dt(&limits, t.time.safety),
         Auto::Value(v) => {
@@ -1205,7 +1183,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     } else {
         0
     };
-    let mut dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
+    notes.append(&mut part_notes);
     if relevel > 0.0 {
         // before each train, when no wheel is on the rail: the bed has settled, or the previous
         // train left the rail `relevel` before the next one enters
@@ -1223,7 +1201,6 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             ]),
         );
     }
-    let mut fdm_t = fdm_part(sc, caps, fdm_dt, x_mid, &mut notes);
     if t.subgrade.bed_surcharge {
         // the subgrade starts in equilibrium with the bed resting on it: without this it
         // settled 2.4 mm under the bed's weight in the coupled run (paper track, run P4) while
@@ -1280,17 +1257,6 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             ("dem_substeps", i(k)),
         ]),
     );
-    // the step, duration and output folder are stated once, in [coupling]
-    for (part, section, keys) in [
-        (&mut fdm_t, "solver", &["dt"][..]),
-        (&mut dem_t, "run", &["dt", "duration", "output_dir"][..]),
-    ] {
-        if let Some(Value::Table(t)) = part.get_mut(section) {
-            for k in keys {
-                t.remove(*k);
-            }
-        }
-    }
     root.insert("fdm".into(), Value::Table(fdm_t));
     root.insert("dem".into(), Value::Table(dem_t));
     let text = toml::to_string(&Value::Table(root)).map_err(|e| BuildError::Compiled {
@@ -1348,7 +1314,6 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     Ok(Built {
         coupled,
         meta,
-        caps,
         notes,
         disks,
         zones,
