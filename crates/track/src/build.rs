@@ -1,5 +1,5 @@
 //! `track build`: compiles a track scenario ([`crate::scenario`]) into an ordinary coupled
-//! scenario (`coupling::solvers::CoupledScenario`: `[coupling]`, `[fdm]`, `[dem]`) written
+//! scenario (`[coupling]`, `[fdm]`, `[dem]`; [`crate::coupled::CoupledScenario`]) written
 //! to `OUT/coupled.toml`, and the post-processing's `OUT/track-meta.json` ([`crate::meta`]).
 //!
 //! Geometry (paper section 2, Figs. 1 and 7; x along the track, y up, the subgrade surface at

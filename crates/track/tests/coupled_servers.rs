@@ -1,5 +1,5 @@
 //! The coupled servers: issue 4's verification cases (same tolerances as
-//! `fdm-server verify-coupling`), and the faults, with `fdm-server serve` spawned as a process
+//! `track verify-coupling`), and the faults, with `fdm-server serve` spawned as a process
 //! on an ephemeral loopback port against our DEM client or the Python stand-in client.
 
 use coupling::*;
