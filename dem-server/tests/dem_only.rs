@@ -75,8 +75,8 @@ fn dem_only_file_runs_against_the_python_winkler_server() {
         .to_string();
     let out = connect(&path, &addr, &dir.path().join("out"));
     let err = String::from_utf8_lossy(&out.stderr);
-    let _ = py.kill();
     assert!(out.status.success(), "{err}");
+    assert!(py.wait().unwrap().success(), "the stand-in server failed");
     assert!(err.contains("100 steps"), "{err}");
     let h = record::read_history(&dir.path().join("out/dem_history.h5")).unwrap();
     assert_eq!(h.time.len(), 3); // steps 0, 50, 100
