@@ -22,7 +22,7 @@
 
 use std::collections::BTreeSet;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::material::{Elastic, MohrCoulomb, PressurePower};
 use crate::mesh::{Grid, LayerSpec};
@@ -37,7 +37,7 @@ fn err(path: impl Into<String>, msg: impl Into<String>) -> FdmError {
 }
 
 /// The whole scenario.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Name of the run (output file names). Default "fdm".
@@ -83,7 +83,7 @@ fn default_name() -> String {
 }
 
 /// `[mesh]`: a rectangular block, bottom-left corner at `origin`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSection {
     /// Block width, m (the paper: 26 m).
@@ -101,7 +101,7 @@ pub struct MeshSection {
 }
 
 /// `[[layers]]`, top-down.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LayerSection {
     /// Layer name.
@@ -115,7 +115,7 @@ pub struct LayerSection {
 }
 
 /// `[[materials]]`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
     /// Name used by the layers.
@@ -146,8 +146,27 @@ fn default_model() -> String {
     "elastic".into()
 }
 
+impl MaterialSection {
+    /// An elastic material with every other key at its default (for builders of scenario
+    /// values, e.g. `track build`).
+    pub fn elastic(name: &str, density: f64, young: f64, poisson: f64) -> MaterialSection {
+        MaterialSection {
+            name: name.into(),
+            density,
+            young,
+            poisson,
+            model: default_model(),
+            cohesion: None,
+            friction: None,
+            dilation: 0.0,
+            tension: None,
+            modulus_law: None,
+        }
+    }
+}
+
 /// `modulus_law = { e_top = 60e6, n = 0.8 }`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModulusLawSection {
     /// E at the top of the layer, Pa (paper: 60 MPa).
@@ -173,8 +192,21 @@ fn default_pmin() -> f64 {
     1e3
 }
 
+impl ModulusLawSection {
+    /// The law E = e_top (p / p0)^n with the default pressure floor (for builders of scenario
+    /// values, e.g. `track build`).
+    pub fn new(e_top: f64, n: f64, p0: f64) -> ModulusLawSection {
+        ModulusLawSection {
+            e_top,
+            n,
+            p0,
+            p_min: default_pmin(),
+        }
+    }
+}
+
 /// `[solver]`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSection {
     /// "large" (default: the paper runs FLAC in large-strain mode) or "small".
@@ -214,7 +246,7 @@ impl Default for SolverSection {
 }
 
 /// `[gravity]`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GravitySection {
     /// Gravity vector, m/s2. Default [0, -9.81] (the value that gives the 101,632 Pa).
@@ -233,7 +265,7 @@ impl Default for GravitySection {
 }
 
 /// `[geostatic]`: FLAC's static solve with local damping before the dynamic stage.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeostaticSection {
     /// Run it. Default true when gravity is non-zero.
@@ -255,7 +287,7 @@ pub struct GeostaticSection {
 }
 
 /// `[[geostatic.surcharge]]`: a uniform downward pressure on the top boundary over `range`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SurchargeSection {
     /// x range on the top boundary, m.
@@ -287,7 +319,7 @@ impl Default for GeostaticSection {
 }
 
 /// `[damping]`: Rayleigh damping of the dynamic stage, paper Eq. (11)-(13).
-#[derive(Clone, Debug, Default, Deserialize)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DampingSection {
     /// Critical damping ratio at `frequency`. Default 0: no damping unless asked
@@ -299,7 +331,7 @@ pub struct DampingSection {
 }
 
 /// `[boundaries]`: one kind per side: "free", "fixed", "roller" or "viscous".
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundarySection {
     /// Base. Default "viscous" (the paper's bottom).
@@ -354,7 +386,7 @@ impl Default for BoundarySection {
 
 /// `[[loads]]`: "point" (a force at the grid point nearest `at`) or "traction" (a stress on part of
 /// a boundary group, distributed by tributary length), scaled by a time function.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadSection {
     /// "point" or "traction".
@@ -375,7 +407,7 @@ pub struct LoadSection {
 }
 
 /// `time = { shape = "ricker", f0 = 25.0, t0 = 0.048 }`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSection {
     /// "constant" (default), "step", "ramp", "half_sine" or "ricker".
@@ -409,7 +441,7 @@ impl Default for TimeSection {
 
 /// `[[probes]]`: displacement, velocity, acceleration of the grid point nearest `at`, and the
 /// stress of the zone that contains `at`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProbeSection {
     /// Probe name (channel prefix).
@@ -421,7 +453,7 @@ pub struct ProbeSection {
 /// `[[lines]]`: `n` points x_k = from + k (to - from) / (n - 1), k = 0..n-1 (one point, `from`,
 /// when n = 1); history channel `<name>.<kkk>.syy` (Pa, tension positive, k zero-padded to 3
 /// digits) of the zone containing each point.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LineSection {
     /// Channel prefix.
@@ -458,7 +490,7 @@ impl LineSection {
 }
 
 /// `[output]`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
     /// Output folder. Default "out/NAME".

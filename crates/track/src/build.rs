@@ -901,7 +901,7 @@ fn dem_sensors(dem: &mut Table, sc: &TrackScenario, geo: &Geometry) {
 /// weight read neither).
 fn stable_limits(
     dem_t: &Table,
-    fdm_t: &Table,
+    fdm_s: &fdm::scenario::Scenario,
     bed_x: [f64; 2],
     duration: f64,
 ) -> Result<crate::autodt::Limits, BuildError> {
@@ -912,7 +912,7 @@ fn stable_limits(
         run.insert("duration".into(), f(duration));
         run.insert("output_dir".into(), s("unused"));
     }
-    let mut fdm_c = fdm_t.clone();
+    let mut fdm_c = fdm_table(fdm_s)?;
     if let Some(Value::Table(solver)) = fdm_c.get_mut("solver") {
         solver.insert("dt".into(), f(PLACEHOLDER_DT));
     }
@@ -922,102 +922,98 @@ fn stable_limits(
     })
 }
 
-/// The FDM block as tables.
-/// (Its step is `[coupling]`'s.)
-fn fdm_part(sc: &TrackScenario, x_mid: f64) -> Table {
+/// The FDM block: layers of Table 4 over the foundation law (Eq. 8), Rayleigh damping, the
+/// boundaries, the probe under the middle sleeper and the surface stress line, as the FDM's
+/// own scenario value (its step and duration are `[coupling]`'s).
+fn fdm_part(sc: &TrackScenario, x_mid: f64) -> fdm::scenario::Scenario {
+    use fdm::scenario as fs;
     let g = &sc.track.subgrade;
-    let mut fdm = Table::new();
-    fdm.insert("name".into(), s(&format!("{}-fdm", sc.name)));
-    fdm.insert(
-        "mesh".into(),
-        tbl(vec![
-            ("width", f(g.width)),
-            ("origin", p2([-0.5 * g.width, -g.depth])),
-            ("zones_x", i((g.width / g.zone_x).round() as u64)),
-            ("zone_size_y", f(g.zone_y)),
-        ]),
-    );
-    let mut mats = Vec::new();
+    let material = fs::MaterialSection::elastic;
+    let layer = |name: &str, thickness: f64| fs::LayerSection {
+        name: name.into(),
+        thickness,
+        material: name.into(),
+        zones: None,
+    };
+    let mut materials = Vec::new();
     let mut layers = Vec::new();
     let mut sum = 0.0;
     for l in &g.layers {
-        mats.push(tbl(vec![
-            ("name", s(&l.name)),
-            ("density", f(l.density)),
-            ("young", f(l.young)),
-            ("poisson", f(l.poisson)),
-        ]));
-        layers.push(tbl(vec![
-            ("name", s(&l.name)),
-            ("thickness", f(l.thickness)),
-            ("material", s(&l.name)),
-        ]));
+        materials.push(material(&l.name, l.density, l.young, l.poisson));
+        layers.push(layer(&l.name, l.thickness));
         sum += l.thickness;
     }
     if let Some(fd) = &g.foundation {
-        mats.push(tbl(vec![
-            ("name", s("foundation")),
-            ("density", f(fd.density)),
-            ("young", f(fd.e_top)),
-            ("poisson", f(fd.poisson)),
-            (
-                "modulus_law",
-                tbl(vec![
-                    ("e_top", f(fd.e_top)),
-                    ("n", f(fd.n)),
-                    ("p0", f(fd.p0)),
-                ]),
-            ),
-        ]));
-        layers.push(tbl(vec![
-            ("name", s("foundation")),
-            ("thickness", f(g.depth - sum)),
-            ("material", s("foundation")),
-        ]));
+        materials.push(fs::MaterialSection {
+            modulus_law: Some(fs::ModulusLawSection::new(fd.e_top, fd.n, fd.p0)),
+            ..material("foundation", fd.density, fd.e_top, fd.poisson)
+        });
+        layers.push(layer("foundation", g.depth - sum));
     }
-    fdm.insert("materials".into(), arr(mats));
-    fdm.insert("layers".into(), arr(layers));
-    fdm.insert(
-        "solver".into(),
-        tbl(vec![("mode", s("large")), ("threads", i(g.threads as u64))]),
-    );
-    fdm.insert(
-        "damping".into(),
-        tbl(vec![
-            ("ratio", f(g.damping_ratio)),
-            ("frequency", f(g.damping_frequency)),
-        ]),
-    );
-    fdm.insert(
-        "boundaries".into(),
-        tbl(vec![
-            ("bottom", s(&g.boundary)),
-            ("left", s(&g.boundary)),
-            ("right", s(&g.boundary)),
-            ("top", s("free")),
-        ]),
-    );
     let names = SensorNames::default();
-    fdm.insert(
-        "probes".into(),
-        arr(vec![tbl(vec![
-            ("name", s(&names.subgrade_probe)),
-            ("at", p2([x_mid, -0.5 * g.zone_y])),
-        ])]),
-    );
-    {
-        let l = surface_line(sc);
-        fdm.insert(
-            "lines".into(),
-            arr(vec![tbl(vec![
-                ("name", s(&names.surface_line)),
-                ("from", p2([l.x0, -0.5 * g.zone_y])),
-                ("to", p2([l.x1, -0.5 * g.zone_y])),
-                ("n", i(l.n as u64)),
-            ])]),
-        );
+    let l = surface_line(sc);
+    fs::Scenario {
+        name: format!("{}-fdm", sc.name),
+        mesh: fs::MeshSection {
+            width: g.width,
+            origin: [-0.5 * g.width, -g.depth],
+            zones_x: Some((g.width / g.zone_x).round() as usize),
+            zone_size_x: None,
+            zone_size_y: Some(g.zone_y),
+        },
+        materials,
+        layers,
+        solver: fs::SolverSection {
+            mode: "large".into(),
+            threads: g.threads,
+            ..Default::default()
+        },
+        gravity: Default::default(),
+        geostatic: Default::default(),
+        damping: fs::DampingSection {
+            ratio: g.damping_ratio,
+            frequency: Some(g.damping_frequency),
+        },
+        boundaries: fs::BoundarySection {
+            bottom: g.boundary.clone(),
+            left: g.boundary.clone(),
+            right: g.boundary.clone(),
+            top: "free".into(),
+            ..Default::default()
+        },
+        loads: Vec::new(),
+        probes: vec![fs::ProbeSection {
+            name: names.subgrade_probe.clone(),
+            at: [x_mid, -0.5 * g.zone_y],
+        }],
+        lines: vec![fs::LineSection {
+            name: names.surface_line.clone(),
+            from: [l.x0, -0.5 * g.zone_y],
+            to: [l.x1, -0.5 * g.zone_y],
+            n: l.n,
+        }],
+        output: Default::default(),
     }
-    fdm
+}
+
+/// The FDM part as the coupled file's `[fdm]` table: the serialised scenario without the
+/// solver's step and duration, which `[coupling]` states.
+fn fdm_table(fdm: &fdm::scenario::Scenario) -> Result<Table, BuildError> {
+    let mut t = match Value::try_from(fdm) {
+        Ok(Value::Table(t)) => t,
+        Ok(v) => unreachable!("a struct serialises to a table, got {v}"),
+        Err(e) => {
+            return Err(BuildError::Compiled {
+                path: "coupled.toml [fdm]".into(),
+                msg: e.to_string(),
+            })
+        }
+    };
+    if let Some(Value::Table(solver)) = t.get_mut("solver") {
+        solver.remove("dt");
+        solver.remove("duration");
+    }
+    Ok(t)
 }
 
 /// The surface line: zone centres every 0.1 m (or every zone when coarser) across the block.
@@ -1057,8 +1053,8 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     // both parts once, without a step (it is [coupling]'s); their notes after the step's
     let mut part_notes = Vec::new();
     let mut dem_t = dem_part(sc, &bed, &geo, &load, &mut part_notes);
-    let mut fdm_t = fdm_part(sc, x_mid);
-    let limits = stable_limits(&dem_t, &fdm_t, geo.bed_x, duration)?;
+    let mut fdm_s = fdm_part(sc, x_mid);
+    let limits = stable_limits(&dem_t, &fdm_s, geo.bed_x, duration)?;
     let (dt, k, fdm_dt) = step_sizes(sc, &limits, &mut notes)?;
     let history_every = match t.time.history_every {
         Auto::Auto => ((1e-4 / fdm_dt).round() as u64).max(1),
@@ -1077,7 +1073,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         );
     }
     if t.subgrade.bed_surcharge {
-        bed_surcharge(&mut fdm_t, sc, &geo, &limits, &mut notes);
+        bed_surcharge(&mut fdm_s, sc, &geo, &limits, &mut notes);
     }
     let thickness = Thickness {
         ballast: t.bed.thickness,
@@ -1115,7 +1111,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         "coupling".into(),
         Value::try_from(&coupling).map_err(|e| compiled(e.to_string()))?,
     );
-    root.insert("fdm".into(), Value::Table(fdm_t));
+    root.insert("fdm".into(), Value::Table(fdm_table(&fdm_s)?));
     root.insert("dem".into(), Value::Table(dem_t));
     let text = toml::to_string(&Value::Table(root)).map_err(|e| compiled(e.to_string()))?;
     let coupled = out.join("coupled.toml");
@@ -1370,7 +1366,7 @@ fn relevel_table(sc: &TrackScenario, passes: usize, first_train: f64, pass_time:
 
 /// The bed's weight as a surcharge of the geostatic stage.
 fn bed_surcharge(
-    fdm_t: &mut Table,
+    fdm: &mut fdm::scenario::Scenario,
     sc: &TrackScenario,
     geo: &Geometry,
     limits: &crate::autodt::Limits,
@@ -1383,19 +1379,12 @@ fn bed_surcharge(
     // from the rail (docs/physics.md, "The bed's weight in the geostatic stage")
     let [x0, x1] = geo.bed_x;
     let p = limits.weight / ((x1 - x0) * t.bed.thickness);
-    // into the [geostatic] table, keeping whatever else a future fdm_part puts there
-    let g = fdm_t
-        .entry("geostatic")
-        .or_insert_with(|| Value::Table(Table::new()));
-    if let Value::Table(g) = g {
-        g.insert(
-            "surcharge".into(),
-            arr(vec![tbl(vec![
-                ("range", p2(geo.bed_x)),
-                ("pressure", f(p)),
-            ])]),
-        );
-    }
+    fdm.geostatic
+        .surcharge
+        .push(fdm::scenario::SurchargeSection {
+            range: geo.bed_x,
+            pressure: p,
+        });
     notes.push(format!(
         "geostatic stage carries the bed's weight: {p:.4e} Pa on x = [{x0:.3}, {x1:.3}] m ({:.4e} N over a {} m slice)",
         limits.weight, t.bed.thickness
