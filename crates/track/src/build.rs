@@ -1,5 +1,5 @@
 //! `track build`: compiles a track scenario ([`crate::scenario`]) into an ordinary coupled
-//! scenario (`coupling::solvers::CoupledScenario`: `[coupling]`, `[fdm]`, `[dem]`) written
+//! scenario (`[coupling]`, `[fdm]`, `[dem]`; [`crate::coupled::CoupledScenario`]) written
 //! to `OUT/coupled.toml`, and the post-processing's `OUT/track-meta.json` ([`crate::meta`]).
 //!
 //! Geometry (paper section 2, Figs. 1 and 7; x along the track, y up, the subgrade surface at
@@ -19,9 +19,9 @@
 //!   (Eq. 8), viscous-spring boundary (Eq. 9-10), Rayleigh damping (Eq. 11-13); the interface
 //!   is the block surface between the end walls.
 //!
-//! New DEM/FDM keys (fasteners, springs, rail moments, FDM lines) are emitted when the
-//! linked `dem` / `fdm` crates accept them ([`Caps`]); otherwise the builder falls back to
-//! what exists (fastener disks inside the sleeper clumps, pinned rail supports) and says so.
+//! The DEM part uses the DEM's track keys (`[[dem.fasteners]]`, `[[dem.springs]]`, `[dem.rail]
+//! record_moments`, `[[dem.sensors]]`), the FDM part `[[fdm.lines]]`: the linked solver crates
+//! define them, so they are written unconditionally.
 
 use crate::loads::{moving_load, run_vtdm, with_stabilising_passes, LoadError, MovingLoad};
 use crate::meta::{SensorNames, SurfaceLine, Thickness, TrackMeta};
@@ -61,48 +61,6 @@ pub enum BuildError {
     Meta(#[from] crate::meta::MetaError),
 }
 
-/// Which of the new coupled-scenario keys the linked solver crates accept.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Caps {
-    /// `[[dem.fasteners]]`.
-    pub fasteners: bool,
-    /// `[[dem.springs]]`.
-    pub springs: bool,
-    /// `[dem.rail] record_moments`.
-    pub record_moments: bool,
-    /// `[[dem.sensors]]`.
-    pub sensors: bool,
-    /// `[[fdm.lines]]`.
-    pub fdm_lines: bool,
-}
-
-const DEM_MIN: &str = "[run]\ndt = 1.0\nduration = 1.0\noutput_dir = \"x\"\n";
-const FDM_MIN: &str = "[mesh]\nwidth = 1.0\nzones_x = 2\nzone_size_y = 0.5\n\
-[[materials]]\nname = \"a\"\ndensity = 1.0\nyoung = 1.0\npoisson = 0.2\n\
-[[layers]]\nname = \"a\"\nthickness = 1.0\nmaterial = \"a\"\n";
-
-impl Caps {
-    /// Probes the linked `dem` and `fdm` scenario parsers.
-    pub fn probe() -> Caps {
-        let dem = |extra: &str| {
-            toml::from_str::<dem::scenario::Scenario>(&format!("{DEM_MIN}{extra}")).is_ok()
-        };
-        Caps {
-            fasteners: dem(
-                "[[fasteners]]\nclump = \"a\"\nrail_disk = 0\nradius = 0.02\n\
-                 density = 3184.0\nkn = 1.2e8\nks = 1.2e8\nstrength = 1e10\nthickness = 1.0\n",
-            ),
-            springs: dem("[[springs]]\nrail_disk = 0\nk = 1e7\nc = 1e4\n"),
-            record_moments: dem("[rail]\nn = 2\nx0 = 0.0\nrecord_moments = true\n"),
-            sensors: dem("[[sensors]]\nname = \"a\"\nrail_disk = 0\n"),
-            fdm_lines: toml::from_str::<fdm::scenario::Scenario>(&format!(
-                "{FDM_MIN}[[lines]]\nname = \"s\"\nfrom = [0.0, 0.0]\nto = [1.0, 0.0]\nn = 2\n"
-            ))
-            .is_ok(),
-        }
-    }
-}
-
 /// What `build` produced.
 #[derive(Debug, Clone)]
 pub struct Built {
@@ -110,8 +68,6 @@ pub struct Built {
     pub coupled: PathBuf,
     /// OUT/track-meta.json.
     pub meta: TrackMeta,
-    /// The solver features used.
-    pub caps: Caps,
     /// Notes for the user (fallbacks, the dt rule).
     pub notes: Vec<String>,
     /// Disks of the DEM model (ballast, sleepers, rail).
@@ -646,30 +602,45 @@ fn dem_part(
     bed: &Bed,
     geo: &Geometry,
     load: &MovingLoad,
-    caps: Caps,
-    dt: f64,
-    duration: f64,
-    out: &Path,
     notes: &mut Vec<String>,
 ) -> Table {
-    let t = &sc.track;
     let tpl = ballast::sleeper::SleeperTemplate::build(&ballast::sleeper::SleeperSpec::type_iii())
         .expect("type III sleeper template");
     let mut dem = Table::new();
+    dem_run(&mut dem, sc);
+    dem_materials_walls(&mut dem, sc, bed, geo, &tpl);
+    dem_clumps(&mut dem, sc, bed, geo, &tpl);
+    dem_rail(&mut dem, sc, geo, load, notes);
+    dem_moving_load(&mut dem, load);
+    dem_sensors(&mut dem, sc, geo);
+    dem
+}
+
+/// `[dem.run]` (its step, duration and output folder are `[coupling]`'s).
+fn dem_run(dem: &mut Table, sc: &TrackScenario) {
+    let t = &sc.track;
     dem.insert(
         "run".into(),
         tbl(vec![
-            ("dt", f(dt)),
-            ("duration", f(duration)),
             ("gravity", p2([0.0, -9.81])),
             ("local_damping", f(0.0)),
             ("skin", f((0.05 * t.bed.disk_radius).max(2e-4))),
             // a stone below the subgrade surface (y = 0) by more than its largest size has
             // left the model through a gap at the walls: held, not left to fall for ever
             ("freeze_below", f(-FREEZE_DEPTH)),
-            ("output_dir", s(&out.display().to_string())),
         ]),
     );
+}
+
+/// `[[dem.materials]]` (ballast, sleeper) and the two end walls.
+fn dem_materials_walls(
+    dem: &mut Table,
+    sc: &TrackScenario,
+    bed: &Bed,
+    geo: &Geometry,
+    tpl: &ballast::sleeper::SleeperTemplate,
+) {
+    let t = &sc.track;
     let mat = |name: &str, density: f64, kn: f64, ks: f64, mu: f64, d: f64| {
         tbl(vec![
             ("name", s(name)),
@@ -682,7 +653,7 @@ fn dem_part(
         ])
     };
     let b = &t.bed;
-    let mut mats = vec![
+    let mats = vec![
         mat(
             "ballast",
             bed.disk_density,
@@ -700,16 +671,6 @@ fn dem_part(
             b.damping,
         ),
     ];
-    if !caps.fasteners {
-        mats.push(mat(
-            "fastener",
-            t.fasteners.density,
-            t.fasteners.kn,
-            t.fasteners.ks,
-            b.friction,
-            b.damping,
-        ));
-    }
     dem.insert("materials".into(), arr(mats));
     let [xl, xr] = geo.bed_x;
     let wall = |name: &str, from: [f64; 2], to: [f64; 2]| {
@@ -734,6 +695,17 @@ fn dem_part(
             wall("right", [xr, -0.1], [xr, b.wall_height]),
         ]),
     );
+}
+
+/// `[[dem.clumps]]`: the stones of the bed, then the sleepers.
+fn dem_clumps(
+    dem: &mut Table,
+    sc: &TrackScenario,
+    bed: &Bed,
+    geo: &Geometry,
+    tpl: &ballast::sleeper::SleeperTemplate,
+) {
+    let b = &sc.track.bed;
     let mut clumps = Vec::with_capacity(bed.stones.len() + geo.sleepers.len());
     for (k, st) in bed.stones.iter().enumerate() {
         clumps.push(tbl(vec![
@@ -751,13 +723,7 @@ fn dem_part(
         ]));
     }
     for (k, sl) in geo.sleepers.iter().enumerate() {
-        let mut disks: Vec<Value> = sl.disks.iter().map(|d| fa(d)).collect();
-        if !caps.fasteners {
-            // fallback: the fastener disk as a member of the sleeper clump (rigidly bonded,
-            // paper 2.1.2), the rail resting on it by contact
-            let xr = geo.rail_x0 + sl.rail_disk as f64 * RAIL_SPACING;
-            disks.push(fa(&[xr, sl.top + sl.fastener_r, sl.fastener_r]));
-        }
+        let disks: Vec<Value> = sl.disks.iter().map(|d| fa(d)).collect();
         clumps.push(tbl(vec![
             ("name", s(&format!("sleeper_{k}"))),
             ("material", s("sleeper")),
@@ -766,34 +732,32 @@ fn dem_part(
         ]));
     }
     dem.insert("clumps".into(), arr(clumps));
-    if !caps.fasteners {
-        notes.push(
-            "dem has no [[dem.fasteners]] yet: fastener disks are members of the sleeper clumps and the rail rests on them by contact (no bond)".into(),
-        );
-    }
+}
+
+/// `[dem.rail]`, `[[dem.fasteners]]` (one per sleeper) and the rail's supports beyond the bed
+/// (`[[dem.springs]]`).
+fn dem_rail(
+    dem: &mut Table,
+    sc: &TrackScenario,
+    geo: &Geometry,
+    load: &MovingLoad,
+    notes: &mut Vec<String>,
+) {
+    let t = &sc.track;
     let mut rail = vec![
         ("n", i(t.rail.disks as u64)),
         ("x0", f(geo.rail_x0)),
         ("y", f(geo.rail_y)),
     ];
-    let pinned =
-        t.rail.support == Support::Pinned || (t.rail.support == Support::Springs && !caps.springs);
-    if pinned && !geo.supports.is_empty() {
+    if t.rail.support == Support::Pinned && !geo.supports.is_empty() {
         rail.push((
             "pinned",
             arr(geo.supports.iter().map(|&k| i(k as u64)).collect()),
         ));
-        if t.rail.support == Support::Springs {
-            notes.push("dem has no [[dem.springs]] yet: the rail beyond the bed is pinned at the continued sleeper positions".into());
-        }
     }
-    if caps.record_moments {
-        rail.push(("record_moments", Value::Boolean(true)));
-    } else {
-        notes.push("dem has no [dem.rail] record_moments yet: no rail moment channels".into());
-    }
+    rail.push(("record_moments", Value::Boolean(true)));
     dem.insert("rail".into(), tbl(rail));
-    if caps.fasteners {
+    {
         let fa_t = &t.fasteners;
         let list = geo
             .sleepers
@@ -819,7 +783,7 @@ fn dem_part(
             .collect();
         dem.insert("fasteners".into(), arr(list));
     }
-    if caps.springs && t.rail.support == Support::Springs && !geo.supports.is_empty() {
+    if t.rail.support == Support::Springs && !geo.supports.is_empty() {
         let on_subgrade = t.rail.support_on == SupportBase::Subgrade;
         let k = match t.rail.support_k {
             Auto::Auto => load.support_k,
@@ -854,6 +818,10 @@ fn dem_part(
             }
         ));
     }
+}
+
+/// `[dem.moving_load]`: the wheels' force histories.
+fn dem_moving_load(dem: &mut Table, load: &MovingLoad) {
     dem.insert(
         "moving_load".into(),
         tbl(vec![
@@ -875,7 +843,12 @@ fn dem_part(
             ),
         ]),
     );
-    if caps.sensors {
+}
+
+/// `[[dem.sensors]]`: rail, sleeper and two ballast points under the middle sleeper.
+fn dem_sensors(dem: &mut Table, sc: &TrackScenario, geo: &Geometry) {
+    let t = &sc.track;
+    {
         let mid = t.sleepers.count / 2;
         let ms = &geo.sleepers[mid];
         let names = SensorNames::default();
@@ -900,113 +873,129 @@ fn dem_part(
                 ]),
             ]),
         );
-    } else {
-        notes.push("dem has no [[dem.sensors]] yet".into());
     }
-    dem
 }
 
-/// The FDM block as tables.
-fn fdm_part(sc: &TrackScenario, caps: Caps, dt: f64, x_mid: f64, notes: &mut Vec<String>) -> Table {
+/// The stable steps of both sides and the bed's weight ([`crate::autodt::limits`]) of the
+/// compiled parts. The solvers' scenario formats want a step and the DEM's a duration and an
+/// output folder, which a coupled file states in `[coupling]`: the limits' copies get the
+/// run's duration and a placeholder step and folder (the stable-step estimates and the
+/// weight read neither).
+fn stable_limits(
+    dem_t: &Table,
+    fdm_s: &fdm::scenario::Scenario,
+    bed_x: [f64; 2],
+    duration: f64,
+) -> Result<crate::autodt::Limits, BuildError> {
+    const PLACEHOLDER_DT: f64 = 1e-9;
+    let mut dem_c = dem_t.clone();
+    if let Some(Value::Table(run)) = dem_c.get_mut("run") {
+        run.insert("dt".into(), f(PLACEHOLDER_DT));
+        run.insert("duration".into(), f(duration));
+        run.insert("output_dir".into(), s("unused"));
+    }
+    let mut fdm_c = fdm_table(fdm_s)?;
+    if let Some(Value::Table(solver)) = fdm_c.get_mut("solver") {
+        solver.insert("dt".into(), f(PLACEHOLDER_DT));
+    }
+    crate::autodt::limits(&dem_c, &fdm_c, bed_x).map_err(|msg| BuildError::Compiled {
+        path: "(stable steps)".into(),
+        msg,
+    })
+}
+
+/// The FDM block: layers of Table 4 over the foundation law (Eq. 8), Rayleigh damping, the
+/// boundaries, the probe under the middle sleeper and the surface stress line, as the FDM's
+/// own scenario value (its step and duration are `[coupling]`'s).
+fn fdm_part(sc: &TrackScenario, x_mid: f64) -> fdm::scenario::Scenario {
+    use fdm::scenario as fs;
     let g = &sc.track.subgrade;
-    let mut fdm = Table::new();
-    fdm.insert("name".into(), s(&format!("{}-fdm", sc.name)));
-    fdm.insert(
-        "mesh".into(),
-        tbl(vec![
-            ("width", f(g.width)),
-            ("origin", p2([-0.5 * g.width, -g.depth])),
-            ("zones_x", i((g.width / g.zone_x).round() as u64)),
-            ("zone_size_y", f(g.zone_y)),
-        ]),
-    );
-    let mut mats = Vec::new();
+    let material = fs::MaterialSection::elastic;
+    let layer = |name: &str, thickness: f64| fs::LayerSection {
+        name: name.into(),
+        thickness,
+        material: name.into(),
+        zones: None,
+    };
+    let mut materials = Vec::new();
     let mut layers = Vec::new();
     let mut sum = 0.0;
     for l in &g.layers {
-        mats.push(tbl(vec![
-            ("name", s(&l.name)),
-            ("density", f(l.density)),
-            ("young", f(l.young)),
-            ("poisson", f(l.poisson)),
-        ]));
-        layers.push(tbl(vec![
-            ("name", s(&l.name)),
-            ("thickness", f(l.thickness)),
-            ("material", s(&l.name)),
-        ]));
+        materials.push(material(&l.name, l.density, l.young, l.poisson));
+        layers.push(layer(&l.name, l.thickness));
         sum += l.thickness;
     }
     if let Some(fd) = &g.foundation {
-        mats.push(tbl(vec![
-            ("name", s("foundation")),
-            ("density", f(fd.density)),
-            ("young", f(fd.e_top)),
-            ("poisson", f(fd.poisson)),
-            (
-                "modulus_law",
-                tbl(vec![
-                    ("e_top", f(fd.e_top)),
-                    ("n", f(fd.n)),
-                    ("p0", f(fd.p0)),
-                ]),
-            ),
-        ]));
-        layers.push(tbl(vec![
-            ("name", s("foundation")),
-            ("thickness", f(g.depth - sum)),
-            ("material", s("foundation")),
-        ]));
+        materials.push(fs::MaterialSection {
+            modulus_law: Some(fs::ModulusLawSection::new(fd.e_top, fd.n, fd.p0)),
+            ..material("foundation", fd.density, fd.e_top, fd.poisson)
+        });
+        layers.push(layer("foundation", g.depth - sum));
     }
-    fdm.insert("materials".into(), arr(mats));
-    fdm.insert("layers".into(), arr(layers));
-    fdm.insert(
-        "solver".into(),
-        tbl(vec![
-            ("mode", s("large")),
-            ("dt", f(dt)),
-            ("threads", i(g.threads as u64)),
-        ]),
-    );
-    fdm.insert(
-        "damping".into(),
-        tbl(vec![
-            ("ratio", f(g.damping_ratio)),
-            ("frequency", f(g.damping_frequency)),
-        ]),
-    );
-    fdm.insert(
-        "boundaries".into(),
-        tbl(vec![
-            ("bottom", s(&g.boundary)),
-            ("left", s(&g.boundary)),
-            ("right", s(&g.boundary)),
-            ("top", s("free")),
-        ]),
-    );
     let names = SensorNames::default();
-    fdm.insert(
-        "probes".into(),
-        arr(vec![tbl(vec![
-            ("name", s(&names.subgrade_probe)),
-            ("at", p2([x_mid, -0.5 * g.zone_y])),
-        ])]),
-    );
-    if caps.fdm_lines {
-        let l = surface_line(sc);
-        fdm.insert(
-            "lines".into(),
-            arr(vec![tbl(vec![
-                ("name", s(&names.surface_line)),
-                ("from", p2([l.x0, -0.5 * g.zone_y])),
-                ("to", p2([l.x1, -0.5 * g.zone_y])),
-                ("n", i(l.n as u64)),
-            ])]),
-        );
-    } else {
-        notes.push("fdm has no [[fdm.lines]] yet: no surface stress line".into());
+    let l = surface_line(sc);
+    fs::Scenario {
+        name: format!("{}-fdm", sc.name),
+        mesh: fs::MeshSection {
+            width: g.width,
+            origin: [-0.5 * g.width, -g.depth],
+            zones_x: Some((g.width / g.zone_x).round() as usize),
+            zone_size_x: None,
+            zone_size_y: Some(g.zone_y),
+        },
+        materials,
+        layers,
+        solver: fs::SolverSection {
+            mode: "large".into(),
+            threads: g.threads,
+            ..Default::default()
+        },
+        gravity: Default::default(),
+        geostatic: Default::default(),
+        damping: fs::DampingSection {
+            ratio: g.damping_ratio,
+            frequency: Some(g.damping_frequency),
+        },
+        boundaries: fs::BoundarySection {
+            bottom: g.boundary.clone(),
+            left: g.boundary.clone(),
+            right: g.boundary.clone(),
+            top: "free".into(),
+            ..Default::default()
+        },
+        loads: Vec::new(),
+        probes: vec![fs::ProbeSection {
+            name: names.subgrade_probe.clone(),
+            at: [x_mid, -0.5 * g.zone_y],
+        }],
+        lines: vec![fs::LineSection {
+            name: names.surface_line.clone(),
+            from: [l.x0, -0.5 * g.zone_y],
+            to: [l.x1, -0.5 * g.zone_y],
+            n: l.n,
+        }],
+        output: Default::default(),
     }
-    fdm
+}
+
+/// The FDM part as the coupled file's `[fdm]` table: the serialised scenario without the
+/// solver's step and duration, which `[coupling]` states.
+fn fdm_table(fdm: &fdm::scenario::Scenario) -> Result<Table, BuildError> {
+    let mut t = match Value::try_from(fdm) {
+        Ok(Value::Table(t)) => t,
+        Ok(v) => unreachable!("a struct serialises to a table, got {v}"),
+        Err(e) => {
+            return Err(BuildError::Compiled {
+                path: "coupled.toml [fdm]".into(),
+                msg: e.to_string(),
+            })
+        }
+    };
+    if let Some(Value::Table(solver)) = t.get_mut("solver") {
+        solver.remove("dt");
+        solver.remove("duration");
+    }
+    Ok(t)
 }
 
 /// The surface line: zone centres every 0.1 m (or every zone when coarser) across the block.
@@ -1025,11 +1014,170 @@ pub fn surface_line(sc: &TrackScenario) -> SurfaceLine {
 /// Compiles `sc` into `out` (coupled.toml, track-meta.json, bed.json).
 pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, BuildError> {
     std::fs::create_dir_all(out).map_err(io(out))?;
-    let caps = Caps::probe();
     let mut notes = Vec::new();
     let (bed, bed_note) = bed(sc, out, progress)?;
     notes.push(bed_note);
     let geo = geometry(sc, &bed)?;
+    let t = &sc.track;
+    let Trains {
+        speed,
+        passes,
+        relevel,
+        pass_time,
+        first_train,
+        load_start,
+        duration,
+        recorded,
+        load,
+    } = trains(sc, &geo, &mut notes)?;
+    let mid = t.sleepers.count / 2;
+    let x_mid = geo.sleepers[mid].x;
+    // both parts once, without a step (it is [coupling]'s); their notes after the step's
+    let mut part_notes = Vec::new();
+    let mut dem_t = dem_part(sc, &bed, &geo, &load, &mut part_notes);
+    let mut fdm_s = fdm_part(sc, x_mid);
+    let limits = stable_limits(&dem_t, &fdm_s, geo.bed_x, duration)?;
+    let (dt, k, fdm_dt) = step_sizes(sc, &limits, &mut notes)?;
+    let history_every = match t.time.history_every {
+        Auto::Auto => ((1e-4 / fdm_dt).round() as u64).max(1),
+        Auto::Value(v) => v as u64,
+    };
+    let snapshot_every = if t.time.snapshot_interval > 0.0 {
+        ((t.time.snapshot_interval / fdm_dt).round() as u64).max(1)
+    } else {
+        0
+    };
+    notes.append(&mut part_notes);
+    if relevel > 0.0 {
+        dem_t.insert(
+            "relevel".into(),
+            relevel_table(sc, passes, first_train, pass_time),
+        );
+    }
+    if t.subgrade.bed_surcharge {
+        bed_surcharge(&mut fdm_s, sc, &geo, &limits, &mut notes);
+    }
+    let thickness = Thickness {
+        ballast: t.bed.thickness,
+        rail: 1.3,
+        sleeper: 2.6,
+        coupling: t.bed.thickness,
+    };
+    let coupling = coupling::run::CouplingSection {
+        // the DEM's step; the FDM's (the exchange step) is dem_substeps x dt
+        dt,
+        duration,
+        slice_thickness: thickness.coupling,
+        interface_group: "top".into(),
+        x_range: interface_x(sc, &geo),
+        kn: t.interface.kn,
+        ks: t.interface.ks,
+        friction: t.interface.friction,
+        damping: [t.bed.damping, t.bed.damping],
+        timeout: t.output.timeout.unwrap_or(600.0),
+        connect_timeout: t.output.timeout.unwrap_or(600.0),
+        checkpoint_every: t.time.checkpoint_every,
+        output_dir: out.display().to_string(),
+        history_every,
+        snapshot_every,
+        sleeper: Some(format!("sleeper_{mid}")),
+        dem_substeps: k,
+    };
+    let compiled = |e: String| BuildError::Compiled {
+        path: "coupled.toml".into(),
+        msg: e,
+    };
+    let mut root = Table::new();
+    root.insert("name".into(), s(&sc.name));
+    root.insert(
+        "coupling".into(),
+        Value::try_from(&coupling).map_err(|e| compiled(e.to_string()))?,
+    );
+    root.insert("fdm".into(), Value::Table(fdm_table(&fdm_s)?));
+    root.insert("dem".into(), Value::Table(dem_t));
+    let text = toml::to_string(&Value::Table(root)).map_err(|e| compiled(e.to_string()))?;
+    let coupled = out.join("coupled.toml");
+    let header = format!(
+        "# Generated by `track build` from the track scenario \"{}\"; do not edit, rebuild.\n# Run: scripts/run-coupled.sh {} {}\n",
+        sc.name,
+        coupled.display(),
+        out.display()
+    );
+    std::fs::write(&coupled, header + &text).map_err(io(&coupled))?;
+    let cs = crate::coupled::CoupledScenario::read(&coupled).map_err(|e| BuildError::Compiled {
+        path: coupled.display().to_string(),
+        msg: e.to_string(),
+    })?;
+    let steps = cs.steps();
+    let g = &t.subgrade;
+    let zones = ((g.width / g.zone_x).round() * (g.depth / g.zone_y).round()) as usize;
+    let disks = bed.stones.iter().map(|s| s.disks.len()).sum::<usize>()
+        + geo
+            .sleepers
+            .iter()
+            .map(|s| s.disks.len() + 1)
+            .sum::<usize>()
+        + t.rail.disks;
+    let meta = TrackMeta {
+        name: sc.name.clone(),
+        dt: fdm_dt,
+        dem_dt: dt,
+        duration,
+        history_every: history_every as usize,
+        thickness,
+        sleeper_x: geo.sleepers.iter().map(|s| s.x).collect(),
+        middle_sleeper: mid,
+        sleeper_bottom_y: geo.sleepers[mid].bottom,
+        rail_x0: geo.rail_x0,
+        rail_spacing: RAIL_SPACING,
+        rail_n: t.rail.disks,
+        bed_x: geo.bed_x,
+        surface_y: 0.0,
+        speed,
+        // the recorded pass only: the post-processing sees one train
+        wheel_offsets: recorded.wheels.iter().map(|w| w.offset).collect(),
+        first_wheel_x0: recorded.x0,
+        load_start_time: load_start,
+        stabilising_passes: passes,
+        pass_time: if passes > 0 { pass_time } else { 0.0 },
+        sensors: SensorNames::default(),
+        surface_line: surface_line(sc),
+    };
+    meta.write(&out.join("track-meta.json"))?;
+    Ok(Built {
+        coupled,
+        meta,
+        notes,
+        disks,
+        zones,
+        steps,
+    })
+}
+
+/// The trains of a run: the recorded one, after `stabilising_passes` others, each entering
+/// after a re-levelling window, and the run's duration.
+struct Trains {
+    /// Train speed (m/s).
+    speed: f64,
+    passes: usize,
+    /// Re-levelling time before each train (s).
+    relevel: f64,
+    pass_time: f64,
+    first_train: f64,
+    load_start: f64,
+    duration: f64,
+    /// The recorded pass alone.
+    recorded: MovingLoad,
+    /// Every pass.
+    load: MovingLoad,
+}
+
+/// The wheel forces (a vtdm run) and the trains' schedule.
+fn trains(
+    sc: &TrackScenario,
+    geo: &Geometry,
+    notes: &mut Vec<String>,
+) -> Result<Trains, BuildError> {
     let t = &sc.track;
     let speed = t.load.speed_km_h / 3.6;
     // loads: the vtdm run covers vtdm_start + the loaded part of the run
@@ -1105,29 +1253,29 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     } else {
         recorded.clone()
     };
-    let mid = t.sleepers.count / 2;
-    let x_mid = geo.sleepers[mid].x;
-    // a first pass at a small step to measure the stable steps of both sides
-    let probe_dt = 1e-9;
-    let dem_t = dem_part(
-        sc,
-        &bed,
-        &geo,
-        &load,
-        caps,
-        probe_dt,
+    Ok(Trains {
+        speed,
+        passes,
+        relevel,
+        pass_time,
+        first_train,
+        load_start,
         duration,
-        out,
-        &mut Vec::new(),
-    );
-    let fdm_t = fdm_part(sc, caps, probe_dt, x_mid, &mut Vec::new());
-    let limits =
-        crate::autodt::limits(&dem_t, &fdm_t, geo.bed_x).map_err(|msg| BuildError::Compiled {
-            path: "(probe)".into(),
-            msg,
-        })?;
+        recorded,
+        load,
+    })
+}
+
+/// The DEM's step (auto or given, within the stable limits), the DEM steps per exchange and
+/// the FDM's step (k x dt, the product the servers compute from `[coupling]`).
+fn step_sizes(
+    sc: &TrackScenario,
+    limits: &crate::autodt::Limits,
+    notes: &mut Vec<String>,
+) -> Result<(f64, u64, f64), BuildError> {
+    let t = &sc.track;
     let dt = match t.time.dt {
-        Auto::Auto => crate::autodt::auto_dt(&limits, t.time.safety),
+        Auto::Auto => crate::autodt::auto_dt(limits, t.time.safety),
         Auto::Value(v) => {
             if v > limits.min() {
                 return Err(bad(
@@ -1178,152 +1326,51 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
             "multi-rate: the FDM steps at {fdm_dt:.4e} s, {k} DEM steps per exchange"
         ));
     }
-    let history_every = match t.time.history_every {
-        Auto::Auto => ((1e-4 / fdm_dt).round() as u64).max(1),
-        Auto::Value(v) => v as u64,
-    };
-    let snapshot_every = if t.time.snapshot_interval > 0.0 {
-        ((t.time.snapshot_interval / fdm_dt).round() as u64).max(1)
-    } else {
-        0
-    };
-    let mut dem_t = dem_part(sc, &bed, &geo, &load, caps, dt, duration, out, &mut notes);
-    if relevel > 0.0 {
-        // before each train, when no wheel is on the rail: the bed has settled, or the previous
-        // train left the rail `relevel` before the next one enters
-        let windows = (0..=passes)
-            .map(|p| {
-                let start = first_train + p as f64 * pass_time;
-                fa(&[start - relevel, start - (1.0 - RELEVEL_SHARE) * relevel])
-            })
-            .collect();
-        dem_t.insert(
-            "relevel".into(),
-            tbl(vec![
-                ("windows", arr(windows)),
-                ("force", f(relevel_force(sc))),
-            ]),
-        );
-    }
-    let mut fdm_t = fdm_part(sc, caps, fdm_dt, x_mid, &mut notes);
-    if t.subgrade.bed_surcharge {
-        // the subgrade starts in equilibrium with the bed resting on it: without this it
-        // settled 2.4 mm under the bed's weight in the coupled run (paper track, run P4) while
-        // the springs beyond the bed stayed put, and the sleepers next to the end walls hung
-        // from the rail (docs/physics.md, "The bed's weight in the geostatic stage")
-        let [x0, x1] = geo.bed_x;
-        let p = limits.weight / ((x1 - x0) * t.bed.thickness);
-        // into the [geostatic] table, keeping whatever else a future fdm_part puts there
-        let g = fdm_t
-            .entry("geostatic")
-            .or_insert_with(|| Value::Table(Table::new()));
-        if let Value::Table(g) = g {
-            g.insert(
-                "surcharge".into(),
-                arr(vec![tbl(vec![
-                    ("range", p2(geo.bed_x)),
-                    ("pressure", f(p)),
-                ])]),
-            );
-        }
-        notes.push(format!(
-            "geostatic stage carries the bed's weight: {p:.4e} Pa on x = [{x0:.3}, {x1:.3}] m ({:.4e} N over a {} m slice)",
-            limits.weight, t.bed.thickness
-        ));
-    }
-    let thickness = Thickness {
-        ballast: t.bed.thickness,
-        rail: 1.3,
-        sleeper: 2.6,
-        coupling: t.bed.thickness,
-    };
-    let mut root = Table::new();
-    root.insert("name".into(), s(&sc.name));
-    root.insert(
-        "coupling".into(),
-        tbl(vec![
-            ("duration", f(duration)),
-            ("slice_thickness", f(thickness.coupling)),
-            ("interface_group", s("top")),
-            ("x_range", p2(interface_x(sc, &geo))),
-            ("kn", f(t.interface.kn)),
-            ("ks", f(t.interface.ks)),
-            ("friction", f(t.interface.friction)),
-            ("damping", p2([t.bed.damping, t.bed.damping])),
-            ("timeout", f(t.output.timeout.unwrap_or(600.0))),
-            ("connect_timeout", f(t.output.timeout.unwrap_or(600.0))),
-            ("checkpoint_every", i(t.time.checkpoint_every)),
-            ("output_dir", s(&out.display().to_string())),
-            ("history_every", i(history_every)),
-            ("snapshot_every", i(snapshot_every)),
-            ("sleeper", s(&format!("sleeper_{mid}"))),
-            ("dem_substeps", i(k)),
-        ]),
-    );
-    root.insert("fdm".into(), Value::Table(fdm_t));
-    root.insert("dem".into(), Value::Table(dem_t));
-    let text = toml::to_string(&Value::Table(root)).map_err(|e| BuildError::Compiled {
-        path: "coupled.toml".into(),
-        msg: e.to_string(),
-    })?;
-    let coupled = out.join("coupled.toml");
-    let header = format!(
-        "# Generated by `track build` from the track scenario \"{}\"; do not edit, rebuild.\n# Run: scripts/run-coupled.sh {} {}\n",
-        sc.name,
-        coupled.display(),
-        out.display()
-    );
-    std::fs::write(&coupled, header + &text).map_err(io(&coupled))?;
-    let cs =
-        coupling::solvers::CoupledScenario::read(&coupled).map_err(|e| BuildError::Compiled {
-            path: coupled.display().to_string(),
-            msg: e.to_string(),
-        })?;
-    let steps = cs.steps();
-    let g = &t.subgrade;
-    let zones = ((g.width / g.zone_x).round() * (g.depth / g.zone_y).round()) as usize;
-    let disks = bed.stones.iter().map(|s| s.disks.len()).sum::<usize>()
-        + geo
-            .sleepers
-            .iter()
-            .map(|s| s.disks.len() + 1)
-            .sum::<usize>()
-        + t.rail.disks;
-    let meta = TrackMeta {
-        name: sc.name.clone(),
-        dt: fdm_dt,
-        dem_dt: dt,
-        duration,
-        history_every: history_every as usize,
-        thickness,
-        sleeper_x: geo.sleepers.iter().map(|s| s.x).collect(),
-        middle_sleeper: mid,
-        sleeper_bottom_y: geo.sleepers[mid].bottom,
-        rail_x0: geo.rail_x0,
-        rail_spacing: RAIL_SPACING,
-        rail_n: t.rail.disks,
-        bed_x: geo.bed_x,
-        surface_y: 0.0,
-        speed,
-        // the recorded pass only: the post-processing sees one train
-        wheel_offsets: recorded.wheels.iter().map(|w| w.offset).collect(),
-        first_wheel_x0: recorded.x0,
-        load_start_time: load_start,
-        stabilising_passes: passes,
-        pass_time: if passes > 0 { pass_time } else { 0.0 },
-        sensors: SensorNames::default(),
-        surface_line: surface_line(sc),
-    };
-    meta.write(&out.join("track-meta.json"))?;
-    Ok(Built {
-        coupled,
-        meta,
-        caps,
-        notes,
-        disks,
-        zones,
-        steps,
-    })
+    Ok((dt, k, fdm_dt))
+}
+
+/// `[dem.relevel]`: the re-levelling windows before each train.
+fn relevel_table(sc: &TrackScenario, passes: usize, first_train: f64, pass_time: f64) -> Value {
+    let relevel = sc.track.load.relevel_time;
+    // before each train, when no wheel is on the rail: the bed has settled, or the previous
+    // train left the rail `relevel` before the next one enters
+    let windows = (0..=passes)
+        .map(|p| {
+            let start = first_train + p as f64 * pass_time;
+            fa(&[start - relevel, start - (1.0 - RELEVEL_SHARE) * relevel])
+        })
+        .collect();
+    tbl(vec![
+        ("windows", arr(windows)),
+        ("force", f(relevel_force(sc))),
+    ])
+}
+
+/// The bed's weight as a surcharge of the geostatic stage.
+fn bed_surcharge(
+    fdm: &mut fdm::scenario::Scenario,
+    sc: &TrackScenario,
+    geo: &Geometry,
+    limits: &crate::autodt::Limits,
+    notes: &mut Vec<String>,
+) {
+    let t = &sc.track;
+    // the subgrade starts in equilibrium with the bed resting on it: without this it
+    // settled 2.4 mm under the bed's weight in the coupled run (paper track, run P4) while
+    // the springs beyond the bed stayed put, and the sleepers next to the end walls hung
+    // from the rail (docs/physics.md, "The bed's weight in the geostatic stage")
+    let [x0, x1] = geo.bed_x;
+    let p = limits.weight / ((x1 - x0) * t.bed.thickness);
+    fdm.geostatic
+        .surcharge
+        .push(fdm::scenario::SurchargeSection {
+            range: geo.bed_x,
+            pressure: p,
+        });
+    notes.push(format!(
+        "geostatic stage carries the bed's weight: {p:.4e} Pa on x = [{x0:.3}, {x1:.3}] m ({:.4e} N over a {} m slice)",
+        limits.weight, t.bed.thickness
+    ));
 }
 
 /// The vtdm vehicle's wheel offsets (leading first), without running it.
