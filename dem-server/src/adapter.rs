@@ -9,7 +9,7 @@
 
 use coupling::mapping::SegmentContact;
 use coupling::run::{
-    bad, fetch, keep, replay_rows, CoupledFile, CouplingSection, Outputs, Row, ScenarioError, Store,
+    bad, fetch, keep, CoupledFile, CouplingSection, Outputs, Row, ScenarioError, SideOutputs, Store,
 };
 use coupling::{DemSide, SideError};
 use dem::{BodyId, DemPipeline, DemWorld, StepParams, WallId, WallMotion};
@@ -350,32 +350,6 @@ impl DemCoupled {
         Ok(s)
     }
 
-    /// Writes the outputs of the current step (call once before the run, after any restore).
-    pub fn begin(&mut self) -> Result<(), record::RecordError> {
-        self.output()
-    }
-
-    /// `--resume`: after [`DemSide::restore`] of step `n` and before [`DemCoupled::begin`],
-    /// writes the earlier rows from `coupling::run::take_history` into the new history.
-    pub fn replay(
-        &mut self,
-        dir: &Path,
-        n: u64,
-        time: &[f64],
-        rows: &[Vec<f64>],
-    ) -> Result<(), record::RecordError> {
-        replay_rows(
-            &mut self.out,
-            &mut self.rows,
-            self.history_every,
-            dir,
-            "dem",
-            n,
-            time,
-            rows,
-        )
-    }
-
     fn wheel_force(&self) -> f64 {
         self.wheel
             .as_ref()
@@ -418,31 +392,6 @@ impl DemCoupled {
             row.push(dem::measure::contact_bond_force(w, b, kn));
         }
         row
-    }
-
-    fn output(&mut self) -> Result<(), record::RecordError> {
-        let k = self.steps;
-        if k.is_multiple_of(self.history_every) {
-            let row = self.row();
-            if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
-                h.append(k as f64 * self.dem_dt, &row)?;
-                // flushed at every row: a killed process leaves a file valid up to its
-                // last completed output step (issue 4)
-                h.flush()?;
-            }
-            self.rows.push((k, row));
-        }
-        if self.snapshot_every > 0 && k.is_multiple_of(self.snapshot_every) {
-            if let Some(o) = self.out.as_mut() {
-                if let Some(s) = o.series.as_mut() {
-                    s.add(k as f64 * self.dem_dt, &disk_piece(&self.world))?;
-                }
-                if let Some(s) = o.contacts.as_mut() {
-                    s.add(k as f64 * self.dem_dt, &contact_piece(&self.world))?;
-                }
-            }
-        }
-        Ok(())
     }
 
     pub fn finish(&mut self) -> Result<(), record::RecordError> {
@@ -599,6 +548,39 @@ pub fn contact_piece(w: &DemWorld) -> record::Piece {
             record::Field::scalar("force", force),
             record::Field::scalar("kind", kind),
         ],
+    }
+}
+
+impl SideOutputs for DemCoupled {
+    const BASE: &'static str = "dem";
+
+    fn history_parts(&mut self) -> (&mut Option<Outputs>, &mut Vec<Row>, u64) {
+        (&mut self.out, &mut self.rows, self.history_every)
+    }
+
+    fn output(&mut self) -> Result<(), record::RecordError> {
+        let k = self.steps;
+        if k.is_multiple_of(self.history_every) {
+            let row = self.row();
+            if let Some(h) = self.out.as_mut().and_then(|o| o.hist.as_mut()) {
+                h.append(k as f64 * self.dem_dt, &row)?;
+                // flushed at every row: a killed process leaves a file valid up to its
+                // last completed output step (issue 4)
+                h.flush()?;
+            }
+            self.rows.push((k, row));
+        }
+        if self.snapshot_every > 0 && k.is_multiple_of(self.snapshot_every) {
+            if let Some(o) = self.out.as_mut() {
+                if let Some(s) = o.series.as_mut() {
+                    s.add(k as f64 * self.dem_dt, &disk_piece(&self.world))?;
+                }
+                if let Some(s) = o.contacts.as_mut() {
+                    s.add(k as f64 * self.dem_dt, &contact_piece(&self.world))?;
+                }
+            }
+        }
+        Ok(())
     }
 }
 

@@ -1,20 +1,23 @@
 //! `dem-server connect`: the DEM side of a coupled run (the paper's PFC, section 2.3, Fig. 8).
 
 use anyhow::{Context, Result};
+use coupling::cli::RunFlags;
+use coupling::run::SideOutputs;
 use coupling::SideConfig;
 use dem_server::adapter::{DemCoupled, DemScenario};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
-pub fn connect(
-    path: &Path,
-    server: &str,
-    out: Option<PathBuf>,
-    token_flag: Option<String>,
-    timeout: Option<f64>,
-    restart: Option<u64>,
-    resume: bool,
-) -> Result<i32> {
+/// The thread count of `flags` is the caller's (it sizes the global pool before this runs).
+pub fn connect(path: &Path, server: &str, flags: RunFlags) -> Result<i32> {
+    let RunFlags {
+        out,
+        token: token_flag,
+        timeout,
+        restart,
+        resume,
+        ..
+    } = flags;
     let sc = DemScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
     let start =
         coupling::run::RunStart::new(&sc.coupling, out, token_flag, timeout, restart, resume)?;

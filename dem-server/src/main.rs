@@ -49,27 +49,8 @@ enum Cmd {
         /// The FDM server's host:port.
         #[arg(long)]
         server: String,
-        /// Output folder (default: coupling.output_dir).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Run token (default: the DFCP_TOKEN environment variable).
-        #[arg(long)]
-        token: Option<String>,
-        /// Receive and connect timeout, s (default: coupling.timeout).
-        #[arg(long)]
-        timeout: Option<f64>,
-        /// Number of threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Restart from the coordinated checkpoint of this step (OUT/checkpoints); outputs in
-        /// OUT/restart-<step>.
-        #[arg(long)]
-        restart: Option<u64>,
-        /// Continue from the newest checkpoint both sides completed in OUT/checkpoints: the
-        /// histories in OUT go on as if the run had not stopped (the earlier ones are kept as
-        /// *_history.before-resume-<step>.h5), snapshots as the series <side>_resume<step>.pvd.
-        #[arg(long, conflicts_with = "restart")]
-        resume: bool,
+        #[command(flatten)]
+        run: coupling::cli::RunFlags,
     },
     /// Times the peer benchmark (bench/README.md) on a bed.
     Bench {
@@ -186,19 +167,14 @@ fn real_main(cli: Cli) -> Result<i32> {
         Cmd::Connect {
             scenario,
             server,
-            out,
-            token,
-            timeout,
-            threads,
-            restart,
-            resume,
+            run,
         } => {
-            if let Some(t) = threads {
+            if let Some(t) = run.threads {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(t)
                     .build_global()?;
             }
-            coupled::connect(&scenario, &server, out, token, timeout, restart, resume)
+            coupled::connect(&scenario, &server, run)
         }
         Cmd::Verify { out, no_bed, bed } => {
             let mut rep = record::Report::new("dem");

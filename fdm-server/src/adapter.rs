@@ -9,7 +9,7 @@
 //! (lever rule, / slice thickness), and applies them on its external-force path.
 
 use coupling::run::{
-    bad, fetch, keep, replay_rows, CoupledFile, CouplingSection, Outputs, Row, ScenarioError, Store,
+    bad, fetch, keep, CoupledFile, CouplingSection, Outputs, Row, ScenarioError, SideOutputs, Store,
 };
 use coupling::{FdmSide, SideError};
 use proto::InterfaceDescription;
@@ -206,35 +206,25 @@ impl FdmCoupled {
         v
     }
 
-    /// Writes the outputs of the current step (call once before the run, after any restore).
-    pub fn begin(&mut self) -> Result<(), record::RecordError> {
-        self.output()
-    }
-
-    /// `--resume`: after [`FdmSide::restore`] of step `n` and before [`FdmCoupled::begin`],
-    /// writes the earlier rows from `coupling::run::take_history` into the new history in `dir`.
-    pub fn replay(
-        &mut self,
-        dir: &Path,
-        n: u64,
-        time: &[f64],
-        rows: &[Vec<f64>],
-    ) -> Result<(), record::RecordError> {
-        replay_rows(
-            &mut self.out,
-            &mut self.rows,
-            self.history_every,
-            dir,
-            "fdm",
-            n,
-            time,
-            rows,
-        )
-    }
-
     /// Coupled time (s): 0 at the start of the coupled stage.
     pub fn coupled_time(&self) -> f64 {
         self.model.time - self.base_time
+    }
+
+    /// Flushes and closes the outputs (HDF5 + CSV).
+    pub fn finish(&mut self) -> Result<(), record::RecordError> {
+        if let Some(o) = self.out.as_mut() {
+            o.finish()?;
+        }
+        Ok(())
+    }
+}
+
+impl SideOutputs for FdmCoupled {
+    const BASE: &'static str = "fdm";
+
+    fn history_parts(&mut self) -> (&mut Option<Outputs>, &mut Vec<Row>, u64) {
+        (&mut self.out, &mut self.rows, self.history_every)
     }
 
     fn output(&mut self) -> Result<(), record::RecordError> {
@@ -255,14 +245,6 @@ impl FdmCoupled {
             if let Some(s) = self.out.as_mut().and_then(|o| o.series.as_mut()) {
                 s.add(t, &fdm::run::snapshot(&self.model))?;
             }
-        }
-        Ok(())
-    }
-
-    /// Flushes and closes the outputs (HDF5 + CSV).
-    pub fn finish(&mut self) -> Result<(), record::RecordError> {
-        if let Some(o) = self.out.as_mut() {
-            o.finish()?;
         }
         Ok(())
     }

@@ -2,23 +2,23 @@
 //! and `plot-coupled`, the PNG of a finished run.
 
 use anyhow::Context;
+use coupling::cli::RunFlags;
+use coupling::run::SideOutputs;
 use coupling::{CouplingError, SideConfig, TcpServer};
 use fdm_server::adapter::{FdmCoupled, FdmScenario};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
-#[allow(clippy::too_many_arguments)]
-pub fn serve(
-    path: &Path,
-    listen: &str,
-    out: Option<PathBuf>,
-    token_flag: Option<String>,
-    timeout: Option<f64>,
-    threads: Option<usize>,
-    restart: Option<u64>,
-    resume: bool,
-) -> anyhow::Result<u8> {
+pub fn serve(path: &Path, listen: &str, flags: RunFlags) -> anyhow::Result<u8> {
+    let RunFlags {
+        out,
+        token: token_flag,
+        timeout,
+        threads,
+        restart,
+        resume,
+    } = flags;
     let sc = FdmScenario::read(path).with_context(|| format!("scenario {}", path.display()))?;
     let start =
         coupling::run::RunStart::new(&sc.coupling, out, token_flag, timeout, restart, resume)?;

@@ -72,27 +72,8 @@ enum Cmd {
         /// Address to listen on (port 0: the OS picks; printed as `LISTENING host:port`).
         #[arg(long, default_value = "127.0.0.1:0")]
         listen: String,
-        /// Output folder (default: coupling.output_dir).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Run token (default: the DFCP_TOKEN environment variable).
-        #[arg(long)]
-        token: Option<String>,
-        /// Receive and accept timeout, s (default: coupling.timeout).
-        #[arg(long)]
-        timeout: Option<f64>,
-        /// Threads (default: fdm.solver.threads).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Restart from the coordinated checkpoint of this step (OUT/checkpoints); outputs in
-        /// OUT/restart-<step>.
-        #[arg(long)]
-        restart: Option<u64>,
-        /// Continue from the newest checkpoint both sides completed in OUT/checkpoints: the
-        /// histories in OUT go on as if the run had not stopped (the earlier ones are kept as
-        /// *_history.before-resume-<step>.h5), snapshots as the series <side>_resume<step>.pvd.
-        #[arg(long, conflicts_with = "restart")]
-        resume: bool,
+        #[command(flatten)]
+        run: coupling::cli::RunFlags,
     },
     /// PNG of a finished coupled run (sleeper displacement, subgrade surface stress).
     PlotCoupled {
@@ -144,15 +125,8 @@ fn main() -> ExitCode {
         Cmd::Serve {
             scenario,
             listen,
-            out,
-            token,
-            timeout,
-            threads,
-            restart,
-            resume,
-        } => coupled::serve(
-            &scenario, &listen, out, token, timeout, threads, restart, resume,
-        ),
+            run,
+        } => coupled::serve(&scenario, &listen, run),
         Cmd::PlotCoupled { dir, stress } => coupled::plot(&dir, &stress),
     };
     match res {

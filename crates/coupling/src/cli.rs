@@ -3,7 +3,35 @@
 //! 2 bad input or a refused handshake, 4 non-finite state, 5 internal, 6 wire fault).
 
 use crate::{CouplingError, TcpOptions};
+use std::path::PathBuf;
 use std::time::Duration;
+
+/// The flags of a coupled run that both servers take (`fdm-server serve`, `dem-server
+/// connect`), declared once so that the two sides' command lines cannot drift apart.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RunFlags {
+    /// Output folder (default: coupling.output_dir).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run token (default: the DFCP_TOKEN environment variable).
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Receive and connect timeout, s (default: coupling.timeout).
+    #[arg(long)]
+    pub timeout: Option<f64>,
+    /// Threads (default: fdm.solver.threads on the FDM side, all cores on the DEM side).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Restart from the coordinated checkpoint of this step (OUT/checkpoints); outputs in
+    /// OUT/restart-<step>.
+    #[arg(long)]
+    pub restart: Option<u64>,
+    /// Continue from the newest checkpoint both sides completed in OUT/checkpoints: the
+    /// histories in OUT go on as if the run had not stopped (the earlier ones are kept as
+    /// *_history.before-resume-<step>.h5), snapshots as the series <side>_resume<step>.pvd.
+    #[arg(long, conflicts_with = "restart")]
+    pub resume: bool,
+}
 
 /// The run token: the flag, else `DFCP_TOKEN` (set by scripts/run-coupled.sh, which makes a
 /// fresh one per run and hands it to both sides, off the command line).

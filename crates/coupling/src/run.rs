@@ -501,6 +501,34 @@ pub fn take_history(
     Ok(Some((h.time[..rows].to_vec(), values)))
 }
 
+/// What a side's adapter writes as it runs (history rows, snapshots), seen by the run: both
+/// adapters take `begin` and `replay` from here, so that a resumed run starts the same way on
+/// either side.
+pub trait SideOutputs {
+    /// Base name of the side's files (`fdm`, `dem`: `<base>_history.h5`, `<base>.pvd`).
+    const BASE: &'static str;
+    /// The side's outputs, the rows it keeps in memory, and the steps between rows.
+    fn history_parts(&mut self) -> (&mut Option<Outputs>, &mut Vec<Row>, u64);
+    /// Writes the outputs of the current step, where its step is an output step.
+    fn output(&mut self) -> Result<(), record::RecordError>;
+    /// Writes the outputs of the current step (call once before the run, after any restore).
+    fn begin(&mut self) -> Result<(), record::RecordError> {
+        self.output()
+    }
+    /// `--resume`: after the side's `restore` of step `n` and before [`SideOutputs::begin`],
+    /// writes the earlier rows from [`take_history`] into the new history in `dir`.
+    fn replay(
+        &mut self,
+        dir: &Path,
+        n: u64,
+        time: &[f64],
+        rows: &[Vec<f64>],
+    ) -> Result<(), record::RecordError> {
+        let (out, mem, every) = self.history_parts();
+        replay_rows(out, mem, every, dir, Self::BASE, n, time, rows)
+    }
+}
+
 /// `--resume` of either side: the earlier rows into the new history file and into memory.
 #[allow(clippy::too_many_arguments)]
 pub fn replay_rows(

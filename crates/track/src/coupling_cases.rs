@@ -3,7 +3,7 @@
 //! tolerances).
 
 use crate::coupled::CoupledScenario;
-use coupling::run::Row;
+use coupling::run::{Row, SideOutputs};
 use coupling::{
     connect_and_run_dem, mapping::uniform_pressure_forces, run_in_process, serve_fdm_tcp, FdmSide,
     Schedule, SideConfig, TcpOptions, TcpServer,
