@@ -5,6 +5,7 @@
 //! while our history file is open inherits the file and HDF5's flock on it, which then
 //! outlives our close and the read-back fails ("unable to lock file").
 
+use coupling::run::SideOutputs;
 use coupling::*;
 use dem_server::adapter::DemCoupled;
 use std::path::{Path, PathBuf};

@@ -2,6 +2,7 @@
 //! `track verify-coupling`), and the faults, with `fdm-server serve` spawned as a process
 //! on an ephemeral loopback port against our DEM client or the Python stand-in client.
 
+use coupling::run::SideOutputs;
 use coupling::*;
 use dem_server::adapter::DemCoupled;
 use fdm_server::adapter::FdmCoupled;

@@ -1,6 +1,7 @@
 //! The DEM/FDM history channels a coupled track run needs (issue 7, TRACK-CONTRACT.md):
 //! sensors, wheel forces and positions, rail bending moments, FDM lines.
 
+use coupling::run::SideOutputs;
 use coupling::DemSide;
 use dem_server::adapter::DemCoupled;
 use std::path::PathBuf;
