@@ -163,7 +163,10 @@ pub struct TrackParams {
     /// Number of simply supported rail modes. 0 chooses it from `max_mode_wavelength`.
     pub mode_count: usize,
     /// When `mode_count` is 0: the shortest modal half wavelength l/N, m, so that N = l / this.
-    /// 0.3 m (two modes per sleeper bay) came out of the mode-count convergence study.
+    /// 0.15 m (four modes per sleeper bay): the peak force over a dip converges at 0.3 m, but
+    /// the sleeper-passing ripple of the wheel force, the rail's bending between discrete
+    /// supports, needs the shorter modes. Against the peer code ROSE (verify case
+    /// `rose_sleeper_ripple`, 942 N) it is 36 % low at 0.3 m and within 3 % at 0.15 m.
     pub mode_half_wavelength: f64,
     /// Half-sleeper mass, kg (Table A2: 175).
     pub sleeper_mass: f64,
@@ -200,7 +203,7 @@ impl Default for TrackParams {
             sleeper_spacing: 0.6,
             sleeper_count: 0,
             mode_count: 0,
-            mode_half_wavelength: 0.3,
+            mode_half_wavelength: 0.15,
             sleeper_mass: 175.0,
             pad_stiffness: 1.2e8,
             pad_damping: 5.0e4,

@@ -7,6 +7,7 @@ use crate::dsm::beam_on_springs;
 use crate::error::Result;
 use crate::integrate::{run, Integrator};
 use crate::model::Model;
+use crate::params::TrackParams;
 use crate::scenario::{Plan, Scenario};
 use record::{Case, Report};
 use std::f64::consts::PI;
@@ -146,6 +147,7 @@ pub fn run_all() -> Result<Report> {
         mode_count_convergence(&paper)?,
         paper_case_forces(&paper, w_ref)?,
         hanging_sleeper(&paper)?,
+        rose_cases(TrackParams::default().mode_half_wavelength)?,
     ];
     for c in cases.into_iter().flatten() {
         rep.push(c);
@@ -409,6 +411,152 @@ fn hanging_sleeper(paper: &Scenario) -> Result<Vec<Case>> {
     c.pass = ratio > 1.0;
     rep.push(c);
     Ok(rep)
+}
+
+/// The comparison setting of the peer code ROSE (an independent finite-element rail with
+/// implicit integration): the paper's vehicle (Table A1) and track (Table A2) at 80 km/h with
+/// the ballast shear coupling off and the support values stated in issue 23 given directly (not
+/// from the pyramid model), so both codes see the same springs. The rear wheel starts 10 m from
+/// the rail's left end and the front wheel ends at least 10 m from its right end, so the
+/// simply supported ends do not reach the wheels. Only the rail resolution is left free.
+pub fn rose_scenario(mode_half_wavelength: f64, duration: f64) -> Scenario {
+    let mut sc = Scenario::default();
+    sc.sensors.clear();
+    sc.irregularity = Default::default();
+    sc.run.speed_km_h = 80.0;
+    sc.run.duration = duration;
+    sc.run.start = Some(ROSE_END_DISTANCE);
+    sc.run.margin = ROSE_END_DISTANCE;
+    let t = &mut sc.track;
+    t.shear_coupling = false;
+    t.ballast_stiffness = Some(1.086e8);
+    t.ballast_mass = Some(815.0);
+    t.ballast_damping = 5.88e4;
+    t.subgrade_stiffness = Some(1.074e8);
+    t.subgrade_damping = 3.115e4;
+    t.pad_stiffness = 1.2e8;
+    t.pad_damping = 5.0e4;
+    t.sleeper_count = 0;
+    t.mode_count = 0;
+    t.mode_half_wavelength = mode_half_wavelength;
+    sc
+}
+
+/// Distance of the wheels from the rail model's ends in the ROSE setting, m.
+const ROSE_END_DISTANCE: f64 = 10.0;
+/// The front wheel rolls this far on smooth rail before the dip starts, m: the start from the
+/// static state has settled by then.
+const ROSE_DIP_LEAD_IN: f64 = 4.0;
+/// Depth and length of the ROSE cosine dip, m.
+const ROSE_DIP: (f64, f64) = (2e-3, 1.0);
+/// Smooth-rail run of the ripple case: the first `ROSE_RIPPLE_SETTLE` s are dropped, the rest
+/// (about 17 sleeper bays) folded.
+const ROSE_RIPPLE_DURATION: f64 = 0.55;
+const ROSE_RIPPLE_SETTLE: f64 = 0.1;
+/// Position bins per sleeper bay in the fold (1 cm at 0.6 m spacing).
+const ROSE_RIPPLE_BINS: usize = 60;
+
+/// The leading wheel's largest wheel-rail force over the ROSE cosine dip,
+/// r = (d/2)(1 - cos 2 pi (x - x0)/L), d = 2 mm, L = 1 m, centred at the mid-span between two
+/// sleepers about 4 m ahead of the leading wheel's start. Returns (peak N, model).
+pub fn rose_dip_peak(mode_half_wavelength: f64) -> Result<(f64, Model)> {
+    let (d, l) = ROSE_DIP;
+    let v = 80.0 / 3.6;
+    // the run ends when the front wheel is one dip length past the dip's end
+    let duration = (ROSE_DIP_LEAD_IN + 2.0 * l) / v;
+    let mut sc = rose_scenario(mode_half_wavelength, duration);
+    let front0 = ROSE_END_DISTANCE + {
+        let o = sc.vehicle.wheel_offsets();
+        o[0] - o[3]
+    };
+    // mid-spans lie at whole multiples of the spacing (sleeper i at (i + 1/2) spacing)
+    let s = sc.track.sleeper_spacing;
+    let centre = ((front0 + ROSE_DIP_LEAD_IN + 0.5 * l) / s).round() * s;
+    sc.defects.push(crate::Defect::DippedJoint {
+        position: centre,
+        depth: d,
+        length: l,
+    });
+    let (m, plan) = sc.build()?;
+    let mut peak = f64::MIN;
+    run(&m, plan.integrator, plan.dt, plan.steps, 1, &mut |s| {
+        peak = peak.max(s.scratch.contact[0]);
+        Ok(())
+    })?;
+    Ok((peak, m))
+}
+
+/// Peak-to-peak of the leading wheel's smooth-rail force averaged over its position in the
+/// sleeper bay: the steady-state force is folded by x mod spacing into `ROSE_RIPPLE_BINS` bins,
+/// averaged per bin, and max - min taken. The average removes the vehicle's slow motion and
+/// leaves the parametric excitation of the discrete supports. Returns (ripple N, model).
+pub fn rose_sleeper_ripple(mode_half_wavelength: f64) -> Result<(f64, Model)> {
+    let sc = rose_scenario(mode_half_wavelength, ROSE_RIPPLE_DURATION);
+    let (m, plan) = sc.build()?;
+    let s = m.track.sleeper_spacing;
+    let mut sum = [0.0f64; ROSE_RIPPLE_BINS];
+    let mut cnt = [0usize; ROSE_RIPPLE_BINS];
+    run(&m, plan.integrator, plan.dt, plan.steps, 1, &mut |smp| {
+        if smp.time >= ROSE_RIPPLE_SETTLE {
+            let x = smp.scratch.wheel_x[0].rem_euclid(s);
+            let b = ((x / s * ROSE_RIPPLE_BINS as f64) as usize).min(ROSE_RIPPLE_BINS - 1);
+            sum[b] += smp.scratch.contact[0];
+            cnt[b] += 1;
+        }
+        Ok(())
+    })?;
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for (s, &c) in sum.iter().zip(&cnt) {
+        if c == 0 {
+            return Err(crate::VtdmError::invalid(
+                "rose_sleeper_ripple",
+                c,
+                "a position bin of the sleeper bay received no sample (step too long)",
+            ));
+        }
+        let mean = s / c as f64;
+        lo = lo.min(mean);
+        hi = hi.max(mean);
+    }
+    Ok((hi - lo, m))
+}
+
+/// rose_dip_peak_p1, rose_sleeper_ripple: the model against the peer code ROSE at the given
+/// rail resolution (the suite passes `vtdm`'s default).
+fn rose_cases(mode_half_wavelength: f64) -> Result<Vec<Case>> {
+    let (peak, m) = rose_dip_peak(mode_half_wavelength)?;
+    let (ripple, m2) = rose_sleeper_ripple(mode_half_wavelength)?;
+    let setting = "ROSE (independent FE rail code, implicit integration) as stated in issue 23: \
+                   Table A1/A2 vehicle and track, shear coupling off, Kb 1.086e8 N/m, Mb 815 kg, \
+                   Cb 5.88e4 N s/m, Kf 1.074e8 N/m, Cf 3.115e4 N s/m, pad 1.2e8 N/m and \
+                   5e4 N s/m, 80 km/h, wheels >= 10 m from the rail's ends";
+    Ok(vec![
+        Case::relative(
+            "rose_dip_peak_p1",
+            peak,
+            237_260.0,
+            0.01,
+            "N",
+            &format!(
+                "{setting}; leading wheel's peak force over a cosine dip d = 2 mm, L = 1 m \
+                 centred at mid-span; {} modes (half wavelength {mode_half_wavelength} m), l = {} m",
+                m.n_modes, m.length
+            ),
+        ),
+        Case::relative(
+            "rose_sleeper_ripple",
+            ripple,
+            942.0,
+            0.05,
+            "N",
+            &format!(
+                "{setting}; peak-to-peak of the smooth-rail leading-wheel force averaged over its \
+                 position in the sleeper bay ({ROSE_RIPPLE_BINS} bins, t >= {ROSE_RIPPLE_SETTLE} s); \
+                 {} modes (half wavelength {mode_half_wavelength} m), l = {} m",
+                m2.n_modes, m2.length
+            ),
+        ),
+    ])
 }
 
 /// CPU time of this process (user + system), s, from /proc/self/stat (Linux; 0 elsewhere).

@@ -1,5 +1,6 @@
 //! `vtdm run SCENARIO.toml --out FILE.h5` (also writes FILE.csv and FILE.png),
-//! `vtdm verify --out target/verify/vtdm.json`, `vtdm bench`.
+//! `vtdm verify --out target/verify/vtdm.json`, `vtdm bench`,
+//! `vtdm rose --mode-half-wavelength 0.15` (the two ROSE comparison cases at one resolution).
 //! Exit codes: 0 ok, 1 verification failure, 2 input error, 3 I/O error, 4 non-finite state.
 
 use anyhow::{Context, Result};
@@ -39,6 +40,13 @@ enum Cmd {
         #[arg(long, default_value = "target/verify/vtdm.json")]
         out: PathBuf,
     },
+    /// The two ROSE comparison cases (dip peak, sleeper-passing ripple) at one rail resolution,
+    /// for the convergence table of docs/verification.md.
+    Rose {
+        /// Shortest modal half wavelength, m (default: vtdm's default resolution).
+        #[arg(long)]
+        mode_half_wavelength: Option<f64>,
+    },
     /// Time a 1 s passage of the paper's vehicle over the paper's track.
     Bench {
         /// Repetitions (the fastest is reported).
@@ -67,6 +75,9 @@ fn main() {
         } => cmd_run(&scenario, &out, duration, no_plot),
         Cmd::Verify { out } => cmd_verify(&out),
         Cmd::Bench { repeat } => cmd_bench(repeat),
+        Cmd::Rose {
+            mode_half_wavelength,
+        } => cmd_rose(mode_half_wavelength),
     };
     if let Err(e) = res {
         eprintln!("vtdm: error: {}", record::chain_message(e.as_ref()));
@@ -229,5 +240,24 @@ fn cmd_verify(out: &Path) -> Result<()> {
 fn cmd_bench(repeat: usize) -> Result<()> {
     let r = vtdm::verify::bench(repeat.max(1))?;
     println!("{r}");
+    Ok(())
+}
+
+fn cmd_rose(mode_half_wavelength: Option<f64>) -> Result<()> {
+    let h = mode_half_wavelength
+        .unwrap_or_else(|| vtdm::params::TrackParams::default().mode_half_wavelength);
+    let t0 = Instant::now();
+    let (peak, m) = vtdm::verify::rose_dip_peak(h)?;
+    let (ripple, m2) = vtdm::verify::rose_sleeper_ripple(h)?;
+    println!(
+        "mode_half_wavelength {h} m: rose_dip_peak_p1 {peak:.0} N ({} modes, l = {} m; ROSE \
+         237260 N), rose_sleeper_ripple {ripple:.0} N ({} modes, l = {} m; ROSE 942 N), \
+         {:.1} s wall",
+        m.n_modes,
+        m.length,
+        m2.n_modes,
+        m2.length,
+        t0.elapsed().as_secs_f64()
+    );
     Ok(())
 }
