@@ -36,44 +36,17 @@ impl Guard {
     }
 }
 
-/// An elastic block without gravity under a 1.2 m interface, `extra` appended to `[fdm]`'s
-/// solver table.
+/// The shipped FDM-only example, `extra` appended to its `[fdm.solver]` table.
 fn scenario(solver_extra: &str) -> String {
-    format!(
-        r#"name = "fdm-only"
-[coupling]
-dt = {DT:e}
-duration = {:e}
-slice_thickness = 1.3
-x_range = [-0.6, 0.6]
-friction = 0.0
-history_every = 10
-[fdm.mesh]
-width = 2.0
-origin = [-1.0, -1.0]
-zones_x = 20
-zone_size_y = 0.1
-[[fdm.materials]]
-name = "soil"
-density = 1900.0
-young = 60e6
-poisson = 0.3
-[[fdm.layers]]
-name = "soil"
-thickness = 1.0
-material = "soil"
-[fdm.solver]
-mode = "small"
-threads = 1
-{solver_extra}
-[fdm.gravity]
-g = [0.0, 0.0]
-[fdm.damping]
-ratio = 0.2
-frequency = 30.0
-"#,
-        STEPS as f64 * DT
-    )
+    let text = std::fs::read_to_string(root().join("scenarios/coupled/fdm-only.toml")).unwrap();
+    // the example's step and length are the ones the stand-in client is given below
+    let v: toml::Table = text.parse().unwrap();
+    assert_eq!(v["coupling"]["dt"].as_float(), Some(DT));
+    assert_eq!(
+        v["coupling"]["duration"].as_float(),
+        Some(STEPS as f64 * DT)
+    );
+    text.replace("[fdm.solver]\n", &format!("[fdm.solver]\n{solver_extra}\n"))
 }
 
 fn serve(path: &Path, out: &Path) -> Command {

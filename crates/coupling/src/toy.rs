@@ -8,6 +8,7 @@ use crate::mapping::{lever_weight, SegmentContact};
 use crate::{DemSide, FdmSide, SideError};
 use proto::InterfaceDescription;
 use std::collections::BTreeMap;
+use std::sync::atomic::AtomicU64;
 
 /// A Winkler bed: `n` coupling points on a line at `x0 + i h`, `y = 0`, each a mass `m`
 /// (kg per metre out of plane) held to its rest position by a spring `k` (N/m per metre)
@@ -363,5 +364,67 @@ impl DemSide for NullDem {
     }
     fn restore(&mut self, _tag: &str) -> Result<(), SideError> {
         Ok(())
+    }
+}
+
+/// A side that counts its completed steps in an atomic, so that a test can act mid-run (kill
+/// the peer, read a file) while the run goes on in another thread.
+pub struct Counting<'a, S> {
+    /// The side being run.
+    pub inner: S,
+    /// Steps completed so far.
+    pub steps: &'a AtomicU64,
+}
+
+impl<S: FdmSide> FdmSide for Counting<'_, S> {
+    fn interface(&self) -> proto::InterfaceDescription {
+        self.inner.interface()
+    }
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    fn state(&self) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        self.inner.state()
+    }
+    fn apply_forces(&mut self, f: &[[f64; 2]]) {
+        self.inner.apply_forces(f)
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        self.steps.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        self.inner.advance()
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        FdmSide::checkpoint(&mut self.inner, tag)
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        FdmSide::restore(&mut self.inner, tag)
+    }
+}
+
+impl<S: DemSide> DemSide for Counting<'_, S> {
+    fn step(&self) -> u64 {
+        self.inner.step()
+    }
+    fn set_up_interface(&mut self, d: &proto::InterfaceDescription) -> Result<(), SideError> {
+        self.inner.set_up_interface(d)
+    }
+    fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
+        self.inner.set_interface(c, v)
+    }
+    fn advance(&mut self) -> Result<(), SideError> {
+        self.steps.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        self.inner.advance()
+    }
+    fn interface_contacts(&self) -> Vec<SegmentContact> {
+        self.inner.interface_contacts()
+    }
+    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
+        DemSide::checkpoint(&mut self.inner, tag)
+    }
+    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
+        DemSide::restore(&mut self.inner, tag)
     }
 }

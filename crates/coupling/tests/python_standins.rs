@@ -7,7 +7,7 @@
 mod common;
 use common::*;
 use coupling::mapping::uniform_pressure_forces;
-use coupling::toy::WinklerBed;
+use coupling::toy::{Counting, WinklerBed};
 use coupling::*;
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
@@ -59,65 +59,6 @@ fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("coupling-standins-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
-}
-
-/// Counts completed steps of a side in an atomic, so a test can act mid-run.
-struct Counting<'a, S> {
-    inner: S,
-    steps: &'a AtomicU64,
-}
-
-impl<S: FdmSide> FdmSide for Counting<'_, S> {
-    fn interface(&self) -> proto::InterfaceDescription {
-        self.inner.interface()
-    }
-    fn step(&self) -> u64 {
-        self.inner.step()
-    }
-    fn time(&self) -> f64 {
-        self.inner.time()
-    }
-    fn state(&self) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
-        self.inner.state()
-    }
-    fn apply_forces(&mut self, f: &[[f64; 2]]) {
-        self.inner.apply_forces(f)
-    }
-    fn advance(&mut self) -> Result<(), SideError> {
-        self.steps.fetch_add(1, Ordering::SeqCst);
-        self.inner.advance()
-    }
-    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
-        FdmSide::checkpoint(&mut self.inner, tag)
-    }
-    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        FdmSide::restore(&mut self.inner, tag)
-    }
-}
-
-impl<S: DemSide> DemSide for Counting<'_, S> {
-    fn step(&self) -> u64 {
-        self.inner.step()
-    }
-    fn set_up_interface(&mut self, d: &proto::InterfaceDescription) -> Result<(), SideError> {
-        self.inner.set_up_interface(d)
-    }
-    fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
-        self.inner.set_interface(c, v)
-    }
-    fn advance(&mut self) -> Result<(), SideError> {
-        self.steps.fetch_add(1, Ordering::SeqCst);
-        self.inner.advance()
-    }
-    fn interface_contacts(&self) -> Vec<SegmentContact> {
-        self.inner.interface_contacts()
-    }
-    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
-        DemSide::checkpoint(&mut self.inner, tag)
-    }
-    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        DemSide::restore(&mut self.inner, tag)
-    }
 }
 
 /// Waits (at most 20 s) until `c` reaches `n`.

@@ -6,6 +6,7 @@
 //! outlives our close and the read-back fails ("unable to lock file").
 
 use coupling::run::SideOutputs;
+use coupling::toy::Counting;
 use coupling::*;
 use dem_server::adapter::DemCoupled;
 use std::path::{Path, PathBuf};
@@ -184,37 +185,6 @@ fn serve_runs_with_our_dem_client_and_writes_outputs() {
     let h = record::read_history(&dir.join("fdm_history.h5")).unwrap();
     assert_eq!(h.time.len(), 11);
     assert!(h.channel("surface.syy").is_some());
-}
-
-/// Counts the DEM's completed steps, so a test can act mid-run.
-struct Counting<'a> {
-    inner: DemCoupled,
-    steps: &'a AtomicU64,
-}
-
-impl DemSide for Counting<'_> {
-    fn step(&self) -> u64 {
-        self.inner.step()
-    }
-    fn set_up_interface(&mut self, d: &proto::InterfaceDescription) -> Result<(), SideError> {
-        self.inner.set_up_interface(d)
-    }
-    fn set_interface(&mut self, c: &[[f64; 2]], v: &[[f64; 2]]) {
-        self.inner.set_interface(c, v)
-    }
-    fn advance(&mut self) -> Result<(), SideError> {
-        self.steps.fetch_add(1, Ordering::SeqCst);
-        self.inner.advance()
-    }
-    fn interface_contacts(&self) -> Vec<SegmentContact> {
-        self.inner.interface_contacts()
-    }
-    fn checkpoint(&mut self, tag: &str) -> Result<(), SideError> {
-        self.inner.checkpoint(tag)
-    }
-    fn restore(&mut self, tag: &str) -> Result<(), SideError> {
-        self.inner.restore(tag)
-    }
 }
 
 /// The FDM server killed mid-run (200 steps in): our DEM client stops within its timeout,
