@@ -2,7 +2,7 @@
 # scripts/verify.sh SUITE [ARGS...]: runs a verification suite and writes target/verify/SUITE.json
 # (format in ARCHITECTURE.md). SUITE is one of: fdm, dem, coupling, vtdm, ballast, track, diagnose, all.
 # track runs the quick track through both servers (a few minutes); `track --full` the paper's track
-# (about 2.5-2.6 hours at 5e-7 s on two cores, run F3; `track --full --resume` continues it from its newest checkpoint).
+# (about 2.5-2.6 hours at 5e-7 s on two cores; `track --full --resume` continues it from its newest checkpoint).
 # Exit status is non-zero when any case is outside its tolerance.
 # diagnose takes about half an hour on two cores (--quick: a 10-case subset).
 set -euo pipefail
