@@ -17,7 +17,7 @@ use crate::world::{
 };
 
 use crate::DemError;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 fn d_damp() -> f64 {
     0.05
@@ -36,7 +36,7 @@ fn d_alpha() -> f64 {
 }
 
 /// `[run]`: time stepping and outputs.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSection {
     /// Time step (s); must not exceed the stable limit.
@@ -62,12 +62,12 @@ pub struct RunSection {
     pub snapshot_every: u64,
     /// Bodies whose centre falls below this y (m) are held there (they left the model through
     /// a gap; `StepParams::freeze_below`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub freeze_below: Option<f64>,
 }
 
 /// `[[materials]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
     /// Name referred to by groups.
@@ -89,7 +89,7 @@ pub struct MaterialSection {
 }
 
 /// `[[walls]]`: a segment.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WallSection {
     /// Name (history channel `wall_<name>_fx`, ...).
@@ -138,7 +138,7 @@ fn d_fixed() -> String {
 }
 
 /// `[[lattices]]`: a block of lone disks on a square lattice with seeded random radii.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LatticeSection {
     /// Material name.
@@ -163,7 +163,7 @@ pub struct LatticeSection {
 }
 
 /// `[[clumps]]`: a rigid clump, from listed disks or the type III sleeper preset.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClumpSection {
     /// Name (history channels `<name>_vx`, ...).
@@ -173,10 +173,10 @@ pub struct ClumpSection {
     /// Group thickness (m).
     pub thickness: f64,
     /// Member disks [x, y, r] (m); or leave empty and give `preset`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub disks: Vec<[f64; 3]>,
     /// "sleeper": the 548-disk type III sleeper with its bottom centre at `position`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub preset: Option<String>,
     /// Preset position (m).
     #[serde(default)]
@@ -191,7 +191,7 @@ fn d_free() -> String {
 }
 
 /// `[[clusters]]`: a bonded ballast stone (contact bonds between touching disks).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClusterSection {
     /// Material name.
@@ -207,7 +207,7 @@ pub struct ClusterSection {
 }
 
 /// `[rail]`: the paper's parallel-bonded rail (Table 3), `n` disks of 75 mm from `x0`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RailSection {
     /// Number of disks (paper 169).
@@ -218,7 +218,7 @@ pub struct RailSection {
     #[serde(default)]
     pub y: f64,
     /// Disk indices (0 = first) held in translation, free to rotate.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pinned: Vec<usize>,
     /// Coupled runs: history channels `rail_m.<k>` (N m, positive sagging) of the parallel
     /// bond between rail disks k and k+1.
@@ -227,21 +227,21 @@ pub struct RailSection {
 }
 
 /// `[[point_loads]]`: a constant force on a clump (by name) or a rail disk (by index).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointLoadSection {
     /// Clump name.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clump: Option<String>,
     /// Rail disk index.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rail_disk: Option<usize>,
     /// Force (N).
     pub force: [f64; 2],
 }
 
 /// `[[wheels]]` of `[moving_load]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WheelSection {
     /// Distance behind the first wheel (m).
@@ -253,7 +253,7 @@ pub struct WheelSection {
 }
 
 /// `[moving_load]`: wheels along the rail (paper 2.4).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MovingLoadSection {
     /// First wheel position at t = 0 (m).
@@ -265,7 +265,7 @@ pub struct MovingLoadSection {
 }
 
 /// `[[circles]]`: measurement circles.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CircleSection {
     /// Name (channels `<name>_porosity`, `<name>_sxx`, ...).
@@ -284,7 +284,7 @@ pub struct CircleSection {
 /// disks of y + r, plus `radius`), part of the clump (its mass with its own density and
 /// thickness), and contact-bonded to the rail disk with stiffnesses `kn`, `ks` (used as the
 /// pair's own contact stiffnesses, not combined with the rail's) and strength `strength`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FastenerSection {
     /// Sleeper clump name.
@@ -330,7 +330,7 @@ fn d_f_strength() -> f64 {
 /// `[[springs]]`: a vertical spring-dashpot from a rail disk to the fixed ground at the disk's
 /// initial height, F_y = -k (y - y0) - c v_y (pulls and pushes): the rail's support beyond the
 /// ballast bed.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpringSection {
     /// Rail disk index.
@@ -349,19 +349,19 @@ pub struct SpringSection {
 
 /// `[[sensors]]`: a body whose motion is recorded (coupled runs: channels `<name>.ux`, `.uy`,
 /// `.vx`, `.vy`, `.ax`, `.ay`). Exactly one of `clump`, `rail_disk`, `point`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSection {
     /// Channel prefix.
     pub name: String,
     /// A clump by name.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clump: Option<String>,
     /// A rail disk by index (0 = first).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rail_disk: Option<usize>,
     /// The body of the disk whose centre is nearest this point (m) when the model is built.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub point: Option<[f64; 2]>,
 }
 
@@ -375,56 +375,56 @@ pub struct Sensor {
 }
 
 /// A whole scenario.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Time stepping and outputs.
     pub run: RunSection,
     /// Materials.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub materials: Vec<MaterialSection>,
     /// Walls.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub walls: Vec<WallSection>,
     /// Disk lattices.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lattices: Vec<LatticeSection>,
     /// Clumps.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub clumps: Vec<ClumpSection>,
     /// Clusters.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub clusters: Vec<ClusterSection>,
     /// The rail.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rail: Option<RailSection>,
     /// Point loads.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub point_loads: Vec<PointLoadSection>,
     /// Moving wheel loads.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub moving_load: Option<MovingLoadSection>,
     /// Measurement circles.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub circles: Vec<CircleSection>,
     /// Recorded bodies (coupled runs).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensors: Vec<SensorSection>,
     /// Fasteners between sleeper clumps and rail disks.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fasteners: Vec<FastenerSection>,
     /// Spring-dashpot supports of rail disks.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub springs: Vec<SpringSection>,
     /// Re-levelling windows of the fasteners.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relevel: Option<RelevelSection>,
 }
 
 /// `[relevel]`: windows in which every fastener's rest overlap relaxes so that it carries
 /// `force` ([`crate::relevel`]): hanging sleepers settle onto their ballast and the rail is
 /// fastened anew over them. Put the windows where no wheel is on the rail.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RelevelSection {
     /// Time windows [from, to] (s).
@@ -501,7 +501,25 @@ fn material_index(names: &[String], path: &str, name: &str) -> Result<u16, DemEr
 impl Scenario {
     /// Validates and builds the model.
     pub fn build(&self) -> Result<Model, DemError> {
+        self.build_with(true)
+    }
+
+    /// Validates and builds the model without reading `run.dt` and `run.duration`: for a
+    /// caller that derives the step from the model, as `track build`'s stable-step estimate
+    /// does (`stable_dt(&model.world, model.params.skin)`), before any step is known.
+    /// `params.dt` is `run.dt` as given, unchecked; the model is the one [`Scenario::build`]
+    /// makes.
+    pub fn build_without_step(&self) -> Result<Model, DemError> {
+        self.build_with(false)
+    }
+
+    /// [`Scenario::build`], with or without the checks of the step and the duration.
+    fn build_with(&self, check_step: bool) -> Result<Model, DemError> {
         let r = &self.run;
+        if check_step {
+            positive("run.dt", r.dt)?;
+            positive("run.duration", r.duration)?;
+        }
         self.check_run()?;
         let mut w = DemWorld::new();
         let names = self.add_materials(&mut w)?;
@@ -529,7 +547,9 @@ impl Scenario {
             freeze_below: r.freeze_below,
             ..StepParams::default()
         };
-        crate::check_dt(&w, r.dt, r.skin)?;
+        if check_step {
+            crate::check_dt(&w, r.dt, r.skin)?;
+        }
         let relevel = self.relevel_of(&fasteners)?;
         Ok(Model {
             world: w,
@@ -548,11 +568,9 @@ impl Scenario {
         })
     }
 
-    /// `[run]`: the step, the duration, the damping, the skin and gravity.
+    /// `[run]` but the step and the duration: the damping, the skin and gravity.
     fn check_run(&self) -> Result<(), DemError> {
         let r = &self.run;
-        positive("run.dt", r.dt)?;
-        positive("run.duration", r.duration)?;
         in_range("run.local_damping", r.local_damping, 0.0, 1.0)?;
         positive("run.skin", r.skin)?;
         if !(r.gravity[0].is_finite() && r.gravity[1].is_finite()) {

@@ -18,8 +18,6 @@
 //! (`track.time.dem_substeps`): with one DEM step per FDM step the DEM's limit, 5.5 times
 //! smaller on the paper's track, sets dt.
 
-use toml::{Table, Value};
-
 /// Stable steps of the two sides (s).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
@@ -37,13 +35,18 @@ impl Limits {
     }
 }
 
-/// Builds both sides from their compiled tables and returns their stable steps, and the DEM's
-/// weight over `x_range` (the bed between its end walls).
-pub fn limits(dem_t: &Table, fdm_t: &Table, x_range: [f64; 2]) -> Result<Limits, String> {
-    let dem_sc: dem::scenario::Scenario = Value::Table(dem_t.clone())
-        .try_into()
-        .map_err(|e: toml::de::Error| format!("dem part: {e}"))?;
-    let m = dem_sc.build().map_err(|e| format!("dem part: {e}"))?;
+/// Builds both sides from their scenario values and returns their stable steps, and the
+/// DEM's weight over `x_range` (the bed between its end walls). Neither estimate reads a
+/// step: the DEM is built without its step checks
+/// ([`dem::scenario::Scenario::build_without_step`]) and the FDM's `solver.dt` is optional.
+pub fn limits(
+    dem_sc: &dem::scenario::Scenario,
+    fdm_sc: &fdm::scenario::Scenario,
+    x_range: [f64; 2],
+) -> Result<Limits, String> {
+    let m = dem_sc
+        .build_without_step()
+        .map_err(|e| format!("dem part: {e}"))?;
     let dem = dem::stable_dt(&m.world, m.params.skin);
     let b = &m.world.bodies;
     let g = m.params.gravity[0].hypot(m.params.gravity[1]);
@@ -52,11 +55,11 @@ pub fn limits(dem_t: &Table, fdm_t: &Table, x_range: [f64; 2]) -> Result<Limits,
         .filter(|&i| (x_range[0]..=x_range[1]).contains(&b.pos[i][0]))
         .map(|i| b.mass[i] * g)
         .sum();
-    let fdm_sc: fdm::scenario::Scenario = Value::Table(fdm_t.clone())
-        .try_into()
-        .map_err(|e: toml::de::Error| format!("fdm part: {e}"))?;
     let damping = (fdm_sc.damping.ratio, fdm_sc.damping.frequency);
-    let checked = fdm_sc.check().map_err(|e| format!("fdm part: {e}"))?;
+    let checked = fdm_sc
+        .clone()
+        .check()
+        .map_err(|e| format!("fdm part: {e}"))?;
     let mut model = checked.model();
     // the Rayleigh damping as fdm-server's first check sets it (`fdm::run::prepare`): its
     // stiffness term over-damps the grid's highest mode and cuts the limit 6.6 times on the

@@ -19,14 +19,18 @@
 //!   (Eq. 8), viscous-spring boundary (Eq. 9-10), Rayleigh damping (Eq. 11-13); the interface
 //!   is the block surface between the end walls.
 //!
-//! The DEM part uses the DEM's track keys (`[[dem.fasteners]]`, `[[dem.springs]]`, `[dem.rail]
-//! record_moments`, `[[dem.sensors]]`), the FDM part `[[fdm.lines]]`: the linked solver crates
-//! define them, so they are written unconditionally.
+//! The two parts are the solvers' own scenario values (`dem::scenario::Scenario`,
+//! `fdm::scenario::Scenario`), serialised without the keys `[coupling]` states: a key the
+//! solver does not read cannot be written. The DEM part uses the DEM's track keys
+//! (`[[dem.fasteners]]`, `[[dem.springs]]`, `[dem.rail] record_moments`, `[[dem.sensors]]`),
+//! the FDM part `[[fdm.lines]]`: the linked solver crates define them, so they are written
+//! unconditionally.
 
 use crate::loads::{moving_load, run_vtdm, with_stabilising_passes, LoadError, MovingLoad};
 use crate::meta::{SensorNames, SurfaceLine, Thickness, TrackMeta};
 use crate::scenario::{bad, Auto, ScenarioError, Support, SupportBase, TrackScenario};
 use ballast::bed::{Bed, BodyKind, DemSpec};
+use dem::scenario as ds;
 use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
@@ -434,32 +438,6 @@ pub fn stabilise(
     Ok(report)
 }
 
-fn f(v: f64) -> Value {
-    Value::Float(v)
-}
-fn i(v: u64) -> Value {
-    Value::Integer(v as i64)
-}
-fn s(v: &str) -> Value {
-    Value::String(v.into())
-}
-fn p2(a: [f64; 2]) -> Value {
-    Value::Array(vec![f(a[0]), f(a[1])])
-}
-fn fa(v: &[f64]) -> Value {
-    Value::Array(v.iter().map(|&x| f(x)).collect())
-}
-fn tbl(pairs: Vec<(&str, Value)>) -> Value {
-    let mut t = Table::new();
-    for (k, v) in pairs {
-        t.insert(k.into(), v);
-    }
-    Value::Table(t)
-}
-fn arr(v: Vec<Value>) -> Value {
-    Value::Array(v)
-}
-
 /// A settled sleeper in the track frame.
 #[derive(Debug, Clone)]
 pub struct SleeperGeom {
@@ -595,194 +573,198 @@ fn interface_x(sc: &TrackScenario, geo: &Geometry) -> [f64; 2] {
     }
 }
 
-/// The stone clumps and sleeper clumps, the rail and the load as DEM tables.
-#[allow(clippy::too_many_arguments)]
+/// The stone clumps and sleeper clumps, the rail and the load as the DEM's own scenario
+/// value. Its step, duration and output folder are `[coupling]`'s: `run.dt` is 0 until the
+/// build knows the step ([`Scenario::build_without_step`](dem::scenario::Scenario) does not
+/// read it), and [`dem_table`] leaves those keys out of the written `[dem]`.
 fn dem_part(
     sc: &TrackScenario,
     bed: &Bed,
     geo: &Geometry,
     load: &MovingLoad,
+    run: RunOf,
     notes: &mut Vec<String>,
-) -> Table {
+) -> ds::Scenario {
     let tpl = ballast::sleeper::SleeperTemplate::build(&ballast::sleeper::SleeperSpec::type_iii())
         .expect("type III sleeper template");
-    let mut dem = Table::new();
-    dem_run(&mut dem, sc);
-    dem_materials_walls(&mut dem, sc, bed, geo, &tpl);
-    dem_clumps(&mut dem, sc, bed, geo, &tpl);
-    dem_rail(&mut dem, sc, geo, load, notes);
-    dem_moving_load(&mut dem, load);
-    dem_sensors(&mut dem, sc, geo);
-    dem
+    let (rail, fasteners, springs) = dem_rail(sc, geo, load, notes);
+    ds::Scenario {
+        run: dem_run(sc, run),
+        materials: dem_materials(sc, bed, &tpl),
+        walls: dem_walls(sc, bed, geo),
+        lattices: Vec::new(),
+        clumps: dem_clumps(sc, bed, geo, &tpl),
+        clusters: Vec::new(),
+        rail: Some(rail),
+        point_loads: Vec::new(),
+        moving_load: Some(dem_moving_load(load)),
+        circles: Vec::new(),
+        sensors: dem_sensors(sc, geo),
+        fasteners,
+        springs,
+        relevel: None,
+    }
 }
 
-/// `[dem.run]` (its step, duration and output folder are `[coupling]`'s).
-fn dem_run(dem: &mut Table, sc: &TrackScenario) {
+/// What `[dem.run]` takes from the coupled run (`[coupling]` states it).
+#[derive(Debug, Clone, Copy)]
+struct RunOf<'a> {
+    duration: f64,
+    output_dir: &'a Path,
+}
+
+/// `[dem.run]`: gravity, no local damping, the Verlet skin and the freezing depth.
+fn dem_run(sc: &TrackScenario, run: RunOf) -> ds::RunSection {
     let t = &sc.track;
-    dem.insert(
-        "run".into(),
-        tbl(vec![
-            ("gravity", p2([0.0, -9.81])),
-            ("local_damping", f(0.0)),
-            ("skin", f((0.05 * t.bed.disk_radius).max(2e-4))),
-            // a stone below the subgrade surface (y = 0) by more than its largest size has
-            // left the model through a gap at the walls: held, not left to fall for ever
-            ("freeze_below", f(-FREEZE_DEPTH)),
-        ]),
-    );
+    ds::RunSection {
+        // set once the step is known (`build`)
+        dt: 0.0,
+        duration: run.duration,
+        gravity: [0.0, -9.81],
+        local_damping: 0.0,
+        skin: (0.05 * t.bed.disk_radius).max(2e-4),
+        output_dir: run.output_dir.display().to_string(),
+        history_every: 0,
+        snapshot_every: 0,
+        // a stone below the subgrade surface (y = 0) by more than its largest size has left
+        // the model through a gap at the walls: held, not left to fall for ever
+        freeze_below: Some(-FREEZE_DEPTH),
+    }
 }
 
-/// `[[dem.materials]]` (ballast, sleeper) and the two end walls.
-fn dem_materials_walls(
-    dem: &mut Table,
+/// `[[dem.materials]]`: ballast, sleeper.
+fn dem_materials(
     sc: &TrackScenario,
     bed: &Bed,
-    geo: &Geometry,
     tpl: &ballast::sleeper::SleeperTemplate,
-) {
-    let t = &sc.track;
-    let mat = |name: &str, density: f64, kn: f64, ks: f64, mu: f64, d: f64| {
-        tbl(vec![
-            ("name", s(name)),
-            ("density", f(density)),
-            ("kn", f(kn)),
-            ("ks", f(ks)),
-            ("friction", f(mu)),
-            ("damping_normal", f(d)),
-            ("damping_shear", f(d)),
-        ])
+) -> Vec<ds::MaterialSection> {
+    let b = &sc.track.bed;
+    let mat = |name: &str, density: f64| ds::MaterialSection {
+        name: name.into(),
+        density,
+        kn: bed.dem.kn,
+        ks: bed.dem.ks,
+        friction: b.friction,
+        damping_normal: b.damping,
+        damping_shear: b.damping,
     };
-    let b = &t.bed;
-    let mats = vec![
-        mat(
-            "ballast",
-            bed.disk_density,
-            bed.dem.kn,
-            bed.dem.ks,
-            b.friction,
-            b.damping,
-        ),
-        mat(
-            "sleeper",
-            tpl.disk_density,
-            bed.dem.kn,
-            bed.dem.ks,
-            b.friction,
-            b.damping,
-        ),
-    ];
-    dem.insert("materials".into(), arr(mats));
+    vec![
+        mat("ballast", bed.disk_density),
+        mat("sleeper", tpl.disk_density),
+    ]
+}
+
+/// `[[dem.walls]]`: the two end walls, fixed.
+fn dem_walls(sc: &TrackScenario, bed: &Bed, geo: &Geometry) -> Vec<ds::WallSection> {
+    let b = &sc.track.bed;
     let [xl, xr] = geo.bed_x;
-    let wall = |name: &str, from: [f64; 2], to: [f64; 2]| {
-        tbl(vec![
-            ("name", s(name)),
-            ("from", p2(from)),
-            ("to", p2(to)),
-            ("kn", f(bed.dem.kn)),
-            ("ks", f(bed.dem.ks)),
-            ("friction", f(b.end_wall_friction.unwrap_or(b.friction))),
-            ("damping_normal", f(b.damping)),
-            ("damping_shear", f(b.damping)),
-        ])
+    let wall = |name: &str, from: [f64; 2], to: [f64; 2]| ds::WallSection {
+        name: name.into(),
+        from,
+        to,
+        kn: bed.dem.kn,
+        ks: bed.dem.ks,
+        friction: b.end_wall_friction.unwrap_or(b.friction),
+        damping_normal: b.damping,
+        damping_shear: b.damping,
+        motion: "fixed".into(),
+        // the servo's and the moving wall's keys at their defaults: a fixed wall reads none
+        velocity: [0.0; 2],
+        servo_stress: 0.0,
+        servo_direction: [0.0; 2],
+        thickness: 1.0,
+        servo_alpha: 0.5,
+        servo_max_speed: 1.0,
     };
-    dem.insert(
-        "walls".into(),
-        arr(vec![
-            // the end walls reach 0.1 m below the subgrade surface: the surface settles under
-            // the bed and the wheels, and with the walls ending 0.01 m down, stones slipped
-            // through the opening gap between a wall and the first interface segment (run Q2)
-            wall("left", [xl, b.wall_height], [xl, -0.1]),
-            wall("right", [xr, -0.1], [xr, b.wall_height]),
-        ]),
-    );
+    vec![
+        // the end walls reach 0.1 m below the subgrade surface: the surface settles under the
+        // bed and the wheels, and with the walls ending 0.01 m down, stones slipped through
+        // the opening gap between a wall and the first interface segment
+        wall("left", [xl, b.wall_height], [xl, -0.1]),
+        wall("right", [xr, -0.1], [xr, b.wall_height]),
+    ]
 }
 
 /// `[[dem.clumps]]`: the stones of the bed, then the sleepers.
 fn dem_clumps(
-    dem: &mut Table,
     sc: &TrackScenario,
     bed: &Bed,
     geo: &Geometry,
     tpl: &ballast::sleeper::SleeperTemplate,
-) {
-    let b = &sc.track.bed;
-    let mut clumps = Vec::with_capacity(bed.stones.len() + geo.sleepers.len());
-    for (k, st) in bed.stones.iter().enumerate() {
-        clumps.push(tbl(vec![
-            ("name", s(&format!("stone_{k}"))),
-            ("material", s("ballast")),
-            ("thickness", f(b.thickness)),
-            (
-                "disks",
-                arr(st
-                    .disks
-                    .iter()
-                    .map(|d| fa(&[d[0] + geo.dx, d[1], d[2]]))
-                    .collect()),
-            ),
-        ]));
-    }
-    for (k, sl) in geo.sleepers.iter().enumerate() {
-        let disks: Vec<Value> = sl.disks.iter().map(|d| fa(d)).collect();
-        clumps.push(tbl(vec![
-            ("name", s(&format!("sleeper_{k}"))),
-            ("material", s("sleeper")),
-            ("thickness", f(tpl.thickness)),
-            ("disks", arr(disks)),
-        ]));
-    }
-    dem.insert("clumps".into(), arr(clumps));
+) -> Vec<ds::ClumpSection> {
+    let clump =
+        |name: String, material: &str, thickness: f64, disks: Vec<[f64; 3]>| ds::ClumpSection {
+            name,
+            material: material.into(),
+            thickness,
+            disks,
+            preset: None,
+            position: [0.0; 2],
+            motion: "free".into(),
+        };
+    let stones = bed.stones.iter().enumerate().map(|(k, st)| {
+        let disks = st.disks.iter().map(|d| [d[0] + geo.dx, d[1], d[2]]);
+        clump(
+            format!("stone_{k}"),
+            "ballast",
+            sc.track.bed.thickness,
+            disks.collect(),
+        )
+    });
+    let sleepers = geo.sleepers.iter().enumerate().map(|(k, sl)| {
+        clump(
+            format!("sleeper_{k}"),
+            "sleeper",
+            tpl.thickness,
+            sl.disks.clone(),
+        )
+    });
+    stones.chain(sleepers).collect()
 }
 
 /// `[dem.rail]`, `[[dem.fasteners]]` (one per sleeper) and the rail's supports beyond the bed
 /// (`[[dem.springs]]`).
 fn dem_rail(
-    dem: &mut Table,
     sc: &TrackScenario,
     geo: &Geometry,
     load: &MovingLoad,
     notes: &mut Vec<String>,
+) -> (
+    ds::RailSection,
+    Vec<ds::FastenerSection>,
+    Vec<ds::SpringSection>,
 ) {
     let t = &sc.track;
-    let mut rail = vec![
-        ("n", i(t.rail.disks as u64)),
-        ("x0", f(geo.rail_x0)),
-        ("y", f(geo.rail_y)),
-    ];
-    if t.rail.support == Support::Pinned && !geo.supports.is_empty() {
-        rail.push((
-            "pinned",
-            arr(geo.supports.iter().map(|&k| i(k as u64)).collect()),
-        ));
-    }
-    rail.push(("record_moments", Value::Boolean(true)));
-    dem.insert("rail".into(), tbl(rail));
-    {
-        let fa_t = &t.fasteners;
-        let list = geo
-            .sleepers
-            .iter()
-            .enumerate()
-            .map(|(k, sl)| {
-                tbl(vec![
-                    ("clump", s(&format!("sleeper_{k}"))),
-                    ("rail_disk", i(sl.rail_disk as u64)),
-                    ("radius", f(sl.fastener_r)),
-                    // the same mass as a fastener of the nominal radius
-                    (
-                        "density",
-                        f(fa_t.density * (fa_t.radius / sl.fastener_r).powi(2)),
-                    ),
-                    ("kn", f(fa_t.kn)),
-                    ("ks", f(fa_t.ks)),
-                    ("strength", f(fa_t.strength)),
-                    ("thickness", f(fa_t.thickness)),
-                    ("damping", f(fa_t.damping)),
-                ])
-            })
-            .collect();
-        dem.insert("fasteners".into(), arr(list));
-    }
+    let rail = ds::RailSection {
+        n: t.rail.disks,
+        x0: geo.rail_x0,
+        y: geo.rail_y,
+        pinned: if t.rail.support == Support::Pinned {
+            geo.supports.clone()
+        } else {
+            Vec::new()
+        },
+        record_moments: true,
+    };
+    let fa_t = &t.fasteners;
+    let fasteners = geo
+        .sleepers
+        .iter()
+        .enumerate()
+        .map(|(k, sl)| ds::FastenerSection {
+            clump: format!("sleeper_{k}"),
+            rail_disk: sl.rail_disk,
+            radius: sl.fastener_r,
+            // the same mass as a fastener of the nominal radius
+            density: fa_t.density * (fa_t.radius / sl.fastener_r).powi(2),
+            kn: fa_t.kn,
+            ks: fa_t.ks,
+            strength: fa_t.strength,
+            thickness: fa_t.thickness,
+            damping: fa_t.damping,
+        })
+        .collect();
+    let mut springs = Vec::new();
     if t.rail.support == Support::Springs && !geo.supports.is_empty() {
         let on_subgrade = t.rail.support_on == SupportBase::Subgrade;
         let k = match t.rail.support_k {
@@ -793,18 +775,17 @@ fn dem_rail(
             Auto::Auto => load.support_c,
             Auto::Value(v) => v,
         };
-        let list = geo
+        springs = geo
             .supports
             .iter()
-            .map(|&d| {
-                let mut sp = vec![("rail_disk", i(d as u64)), ("k", f(k)), ("c", f(c))];
-                if on_subgrade {
-                    sp.push(("footprint", f(t.sleepers.spacing)));
-                }
-                tbl(sp)
+            .map(|&d| ds::SpringSection {
+                rail_disk: d,
+                k,
+                c,
+                // 0: the fixed ground
+                footprint: if on_subgrade { t.sleepers.spacing } else { 0.0 },
             })
             .collect();
-        dem.insert("springs".into(), arr(list));
         notes.push(format!(
             "rail beyond the bed: {} spring-dashpots k = {k:.4e} N/m, c = {c:.4e} N s/m, on {}",
             geo.supports.len(),
@@ -818,87 +799,102 @@ fn dem_rail(
             }
         ));
     }
+    (rail, fasteners, springs)
 }
 
 /// `[dem.moving_load]`: the wheels' force histories.
-fn dem_moving_load(dem: &mut Table, load: &MovingLoad) {
-    dem.insert(
-        "moving_load".into(),
-        tbl(vec![
-            ("x0", f(load.x0)),
-            ("speed", f(load.speed)),
-            (
-                "wheels",
-                arr(load
-                    .wheels
-                    .iter()
-                    .map(|w| {
-                        tbl(vec![
-                            ("offset", f(w.offset)),
-                            ("times", fa(&w.times)),
-                            ("forces", fa(&w.forces)),
-                        ])
-                    })
-                    .collect()),
-            ),
-        ]),
-    );
+fn dem_moving_load(load: &MovingLoad) -> ds::MovingLoadSection {
+    ds::MovingLoadSection {
+        x0: load.x0,
+        speed: load.speed,
+        wheels: load
+            .wheels
+            .iter()
+            .map(|w| ds::WheelSection {
+                offset: w.offset,
+                times: w.times.clone(),
+                forces: w.forces.clone(),
+            })
+            .collect(),
+    }
 }
 
 /// `[[dem.sensors]]`: rail, sleeper and two ballast points under the middle sleeper.
-fn dem_sensors(dem: &mut Table, sc: &TrackScenario, geo: &Geometry) {
-    let t = &sc.track;
-    {
-        let mid = t.sleepers.count / 2;
-        let ms = &geo.sleepers[mid];
-        let names = SensorNames::default();
-        dem.insert(
-            "sensors".into(),
-            arr(vec![
-                tbl(vec![
-                    ("name", s(&names.rail)),
-                    ("rail_disk", i(ms.rail_disk as u64)),
-                ]),
-                tbl(vec![
-                    ("name", s(&names.sleeper)),
-                    ("clump", s(&format!("sleeper_{mid}"))),
-                ]),
-                tbl(vec![
-                    ("name", s(&names.ballast_015)),
-                    ("point", p2([ms.x, ms.bottom - 0.15])),
-                ]),
-                tbl(vec![
-                    ("name", s(&names.ballast_030)),
-                    ("point", p2([ms.x, ms.bottom - 0.30])),
-                ]),
-            ]),
-        );
+fn dem_sensors(sc: &TrackScenario, geo: &Geometry) -> Vec<ds::SensorSection> {
+    let mid = sc.track.sleepers.count / 2;
+    let ms = &geo.sleepers[mid];
+    let names = SensorNames::default();
+    let sensor = |name: &str| ds::SensorSection {
+        name: name.into(),
+        clump: None,
+        rail_disk: None,
+        point: None,
+    };
+    vec![
+        ds::SensorSection {
+            rail_disk: Some(ms.rail_disk),
+            ..sensor(&names.rail)
+        },
+        ds::SensorSection {
+            clump: Some(format!("sleeper_{mid}")),
+            ..sensor(&names.sleeper)
+        },
+        ds::SensorSection {
+            point: Some([ms.x, ms.bottom - 0.15]),
+            ..sensor(&names.ballast_015)
+        },
+        ds::SensorSection {
+            point: Some([ms.x, ms.bottom - 0.30]),
+            ..sensor(&names.ballast_030)
+        },
+    ]
+}
+
+/// The DEM part as the coupled file's `[dem]` table: the serialised scenario without the
+/// `[run]` keys `[coupling]` states, which dem-server refuses in `[dem]`
+/// ([`dem_server::adapter::STATED_IN_COUPLING`]).
+fn dem_table(dem: &ds::Scenario) -> Result<Table, BuildError> {
+    let mut t = table_of(dem, "coupled.toml [dem]")?;
+    for (key, _) in dem_server::adapter::STATED_IN_COUPLING {
+        remove_key(&mut t, key);
+    }
+    Ok(t)
+}
+
+/// Removes the dotted `key` (`run.dt`) from `t`, if there.
+fn remove_key(t: &mut Table, key: &str) {
+    match key.split_once('.') {
+        Some((head, rest)) => {
+            if let Some(Value::Table(inner)) = t.get_mut(head) {
+                remove_key(inner, rest);
+            }
+        }
+        None => {
+            t.remove(key);
+        }
+    }
+}
+
+/// A scenario value as a TOML table (`what` names it in the error).
+fn table_of<T: serde::Serialize>(v: &T, what: &str) -> Result<Table, BuildError> {
+    match Value::try_from(v) {
+        Ok(Value::Table(t)) => Ok(t),
+        Ok(v) => unreachable!("a struct serialises to a table, got {v}"),
+        Err(e) => Err(BuildError::Compiled {
+            path: what.into(),
+            msg: e.to_string(),
+        }),
     }
 }
 
 /// The stable steps of both sides and the bed's weight ([`crate::autodt::limits`]) of the
-/// compiled parts. The solvers' scenario formats want a step and the DEM's a duration and an
-/// output folder, which a coupled file states in `[coupling]`: the limits' copies get the
-/// run's duration and a placeholder step and folder (the stable-step estimates and the
-/// weight read neither).
+/// built parts, before the step is known: neither estimate reads one.
 fn stable_limits(
-    dem_t: &Table,
+    dem_s: &ds::Scenario,
     fdm_s: &fdm::scenario::Scenario,
     bed_x: [f64; 2],
-    duration: f64,
 ) -> Result<crate::autodt::Limits, BuildError> {
-    const PLACEHOLDER_DT: f64 = 1e-9;
-    let mut dem_c = dem_t.clone();
-    if let Some(Value::Table(run)) = dem_c.get_mut("run") {
-        run.insert("dt".into(), f(PLACEHOLDER_DT));
-        run.insert("duration".into(), f(duration));
-        run.insert("output_dir".into(), s("unused"));
-    }
-    let mut fdm_c = fdm_table(fdm_s)?;
-    if let Some(Value::Table(solver)) = fdm_c.get_mut("solver") {
-        solver.insert("dt".into(), f(PLACEHOLDER_DT));
-    }
-    crate::autodt::limits(&dem_c, &fdm_c, bed_x).map_err(|msg| BuildError::Compiled {
+    crate::autodt::limits(dem_s, fdm_s, bed_x).map_err(|msg| BuildError::Compiled {
         path: "(stable steps)".into(),
         msg,
     })
@@ -981,16 +977,7 @@ fn fdm_part(sc: &TrackScenario, x_mid: f64) -> fdm::scenario::Scenario {
 /// The FDM part as the coupled file's `[fdm]` table: the serialised scenario without the
 /// solver's step and duration, which `[coupling]` states.
 fn fdm_table(fdm: &fdm::scenario::Scenario) -> Result<Table, BuildError> {
-    let mut t = match Value::try_from(fdm) {
-        Ok(Value::Table(t)) => t,
-        Ok(v) => unreachable!("a struct serialises to a table, got {v}"),
-        Err(e) => {
-            return Err(BuildError::Compiled {
-                path: "coupled.toml [fdm]".into(),
-                msg: e.to_string(),
-            })
-        }
-    };
+    let mut t = table_of(fdm, "coupled.toml [fdm]")?;
     if let Some(Value::Table(solver)) = t.get_mut("solver") {
         solver.remove("dt");
         solver.remove("duration");
@@ -1034,10 +1021,15 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     let x_mid = geo.sleepers[mid].x;
     // both parts once, without a step (it is [coupling]'s); their notes after the step's
     let mut part_notes = Vec::new();
-    let mut dem_t = dem_part(sc, &bed, &geo, &load, &mut part_notes);
+    let run = RunOf {
+        duration,
+        output_dir: out,
+    };
+    let mut dem_s = dem_part(sc, &bed, &geo, &load, run, &mut part_notes);
     let mut fdm_s = fdm_part(sc, x_mid);
-    let limits = stable_limits(&dem_t, &fdm_s, geo.bed_x, duration)?;
+    let limits = stable_limits(&dem_s, &fdm_s, geo.bed_x)?;
     let (dt, k, fdm_dt) = step_sizes(sc, &limits, &mut notes)?;
+    dem_s.run.dt = dt;
     let history_every = match t.time.history_every {
         Auto::Auto => ((1e-4 / fdm_dt).round() as u64).max(1),
         Auto::Value(v) => v as u64,
@@ -1049,10 +1041,7 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
     };
     notes.append(&mut part_notes);
     if relevel > 0.0 {
-        dem_t.insert(
-            "relevel".into(),
-            relevel_table(sc, passes, first_train, pass_time),
-        );
+        dem_s.relevel = Some(relevel_section(sc, passes, first_train, pass_time));
     }
     if t.subgrade.bed_surcharge {
         bed_surcharge(&mut fdm_s, sc, &geo, &limits, &mut notes);
@@ -1087,15 +1076,13 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         path: "coupled.toml".into(),
         msg: e,
     };
-    let mut root = Table::new();
-    root.insert("name".into(), s(&sc.name));
-    root.insert(
-        "coupling".into(),
-        Value::try_from(&coupling).map_err(|e| compiled(e.to_string()))?,
-    );
-    root.insert("fdm".into(), Value::Table(fdm_table(&fdm_s)?));
-    root.insert("dem".into(), Value::Table(dem_t));
-    let text = toml::to_string(&Value::Table(root)).map_err(|e| compiled(e.to_string()))?;
+    let root = CoupledDocument {
+        name: &sc.name,
+        coupling: &coupling,
+        fdm: fdm_table(&fdm_s)?,
+        dem: dem_table(&dem_s)?,
+    };
+    let text = toml::to_string(&root).map_err(|e| compiled(e.to_string()))?;
     let coupled = out.join("coupled.toml");
     let header = format!(
         "# Generated by `track build` from the track scenario \"{}\"; do not edit, rebuild.\n# Run: scripts/run-coupled.sh {} {}\n",
@@ -1152,6 +1139,16 @@ pub fn build(sc: &TrackScenario, out: &Path, progress: bool) -> Result<Built, Bu
         zones,
         steps,
     })
+}
+
+/// The coupled file as written: each half is its solver's scenario value without the keys
+/// `[coupling]` states ([`fdm_table`], [`dem_table`]).
+#[derive(serde::Serialize)]
+struct CoupledDocument<'a> {
+    name: &'a str,
+    coupling: &'a coupling::run::CouplingSection,
+    fdm: Table,
+    dem: Table,
 }
 
 /// The trains of a run: the recorded one, after `stabilising_passes` others, each entering
@@ -1330,20 +1327,27 @@ fn step_sizes(
 }
 
 /// `[dem.relevel]`: the re-levelling windows before each train.
-fn relevel_table(sc: &TrackScenario, passes: usize, first_train: f64, pass_time: f64) -> Value {
+fn relevel_section(
+    sc: &TrackScenario,
+    passes: usize,
+    first_train: f64,
+    pass_time: f64,
+) -> ds::RelevelSection {
     let relevel = sc.track.load.relevel_time;
     // before each train, when no wheel is on the rail: the bed has settled, or the previous
     // train left the rail `relevel` before the next one enters
     let windows = (0..=passes)
         .map(|p| {
             let start = first_train + p as f64 * pass_time;
-            fa(&[start - relevel, start - (1.0 - RELEVEL_SHARE) * relevel])
+            [start - relevel, start - (1.0 - RELEVEL_SHARE) * relevel]
         })
         .collect();
-    tbl(vec![
-        ("windows", arr(windows)),
-        ("force", f(relevel_force(sc))),
-    ])
+    ds::RelevelSection {
+        windows,
+        force: relevel_force(sc),
+        // the fastener carries exactly `force` throughout the window
+        tau: 0.0,
+    }
 }
 
 /// The bed's weight as a surcharge of the geostatic stage.

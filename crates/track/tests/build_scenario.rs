@@ -103,20 +103,20 @@ fn bad_files_name_their_path() {
     // a shipped bed of another size
     let q = quick_text().replacen("count = 5", "count = 3", 1);
     let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-bad-{}", std::process::id()));
-    let e = build(&sc, &dir, false).unwrap_err().to_string();
-    std::fs::remove_dir_all(&dir).ok();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let e = build(&sc, dir, false).unwrap_err().to_string();
     assert!(e.contains("track.bed.bed_file"), "{e}");
 }
 
 #[test]
 fn quick_track_compiles_with_the_stated_geometry_and_loads() {
     let sc = TrackScenario::read(&scen("quick-track.toml")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-quick-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let b = build(&sc, dir, false).unwrap();
     let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
     // the same dt on both sides, within the stable step, and the coupling over the whole
     // subgrade surface (the springs beyond the bed stand on it)
     assert_eq!(cs.fdm.solver.dt, Some(cs.dem.run.dt));
@@ -244,8 +244,9 @@ fn dem_substeps_compile_and_are_bounded() {
         1,
     );
     let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-mr-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let b = build(&sc, dir, false).unwrap();
     let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
     assert_eq!(cs.coupling.dem_substeps, 5);
@@ -263,8 +264,7 @@ fn dem_substeps_compile_and_are_bounded() {
         1,
     );
     let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    let e = build(&sc, &dir, false).unwrap_err().to_string();
-    std::fs::remove_dir_all(&dir).ok();
+    let e = build(&sc, dir, false).unwrap_err().to_string();
     assert!(
         e.contains("track.time.dem_substeps") && e.contains("at most"),
         "{e}"
@@ -287,10 +287,10 @@ fn fastener_damping_reaches_the_rail_fastener_contacts() {
     for (text, want) in [(shipped.as_str(), 0.69), (without.as_str(), 0.05)] {
         let sc = TrackScenario::from_toml(text, "t.toml", &scen("")).unwrap();
         assert_eq!(sc.track.fasteners.damping, want);
-        let dir = std::env::temp_dir().join(format!("track-build-fd-{}", std::process::id()));
-        let b = build(&sc, &dir, false).unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let b = build(&sc, dir, false).unwrap();
         let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
-        std::fs::remove_dir_all(&dir).ok();
         assert_eq!(cs.dem.fasteners.len(), 5);
         assert!(cs.dem.fasteners.iter().all(|f| f.damping == want));
         let m = cs.dem.build().unwrap();
@@ -299,11 +299,10 @@ fn fastener_damping_reaches_the_rail_fastener_contacts() {
     }
 }
 
-/// The quick track with `extra` keys in `[track.load]`, compiled in a folder of its own (`tag`):
+/// The quick track with `extra` keys in `[track.load]`, compiled in a temporary folder:
 /// the scenario, the compiled coupled scenario, its built DEM model and the track meta.
 fn compile_quick(
     extra: &str,
-    tag: &str,
 ) -> (
     TrackScenario,
     track::coupled::CoupledScenario,
@@ -312,19 +311,19 @@ fn compile_quick(
 ) {
     let q = quick_text().replacen("[track.load]", &format!("[track.load]\n{extra}"), 1);
     let sc = TrackScenario::from_toml(&q, "t.toml", &scen("")).unwrap();
-    let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
-    let b = build(&sc, &dir, false).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let b = build(&sc, dir, false).unwrap();
     let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
     let meta = track::meta::TrackMeta::read(&dir.join("track-meta.json")).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
     let m = cs.dem.build().unwrap();
     (sc, cs, m, meta)
 }
 
 #[test]
 fn stabilising_passes_run_ahead_of_the_recorded_pass() {
-    let (_, c0, d0, m0) = compile_quick("", "sp0");
-    let (_, c1, d1, m1) = compile_quick("stabilising_passes = 1", "sp1");
+    let (_, c0, d0, m0) = compile_quick("");
+    let (_, c1, d1, m1) = compile_quick("stabilising_passes = 1");
     let (l0, l1) = (&d0.moving_loads[0], &d1.moving_loads[0]);
     // the train crosses the whole 7.2 m rail and its own 2.8 m: 10 m at 80 km/h
     let v = 80.0 / 3.6;
@@ -363,7 +362,7 @@ fn stabilising_passes_run_ahead_of_the_recorded_pass() {
 
 #[test]
 fn relevel_windows_lie_before_every_train() {
-    let (sc, _, m, meta) = compile_quick("stabilising_passes = 2\nrelevel_time = 0.05", "rl");
+    let (sc, _, m, meta) = compile_quick("stabilising_passes = 2\nrelevel_time = 0.05");
     let v = 80.0 / 3.6;
     // the settling and the gap between two trains grow by the re-levelling time
     let tp = 10.0 / v + 0.05;
@@ -403,20 +402,19 @@ fn relevel_windows_lie_before_every_train() {
 fn springs_on_the_subgrade_widen_the_interface() {
     let q = quick_text();
     assert!(q.contains("support_on = \"subgrade\""));
-    let compiled = |q: &str, tag: &str| {
+    let compiled = |q: &str| {
         let sc = TrackScenario::from_toml(q, "t.toml", &scen("")).unwrap();
-        let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
-        let b = build(&sc, &dir, false).unwrap();
-        let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
-        std::fs::remove_dir_all(&dir).ok();
-        cs
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let b = build(&sc, dir, false).unwrap();
+        track::coupled::CoupledScenario::read(&b.coupled).unwrap()
     };
-    let cs = compiled(&q, "on");
+    let cs = compiled(&q);
     assert_eq!(cs.coupling.x_range, [-4.0, 4.0]);
     assert!(!cs.dem.springs.is_empty());
     assert!(cs.dem.springs.iter().all(|s| s.footprint == 0.6));
     let ground = q.replacen("support_on = \"subgrade\"", "support_on = \"ground\"", 1);
-    let cs = compiled(&ground, "off");
+    let cs = compiled(&ground);
     let [a, b] = cs.coupling.x_range;
     assert!(
         (a + 1.8).abs() < 1e-12 && (b - 1.8).abs() < 1e-12,
@@ -489,12 +487,12 @@ fn overrides_set_keys_and_bad_ones_are_refused() {
 #[test]
 fn end_wall_friction_reaches_the_end_walls() {
     let q = quick_text();
-    let walls = |q: &str, tag: &str| {
+    let walls = |q: &str| {
         let sc = TrackScenario::from_toml(q, "t.toml", &scen("")).unwrap();
-        let dir = std::env::temp_dir().join(format!("track-build-{tag}-{}", std::process::id()));
-        let b = build(&sc, &dir, false).unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let b = build(&sc, dir, false).unwrap();
         let cs = track::coupled::CoupledScenario::read(&b.coupled).unwrap();
-        std::fs::remove_dir_all(&dir).ok();
         let end: Vec<f64> = cs
             .dem
             .walls
@@ -504,14 +502,45 @@ fn end_wall_friction_reaches_the_end_walls() {
             .collect();
         end
     };
-    assert_eq!(walls(&q, "wf-default"), vec![0.7, 0.7]);
+    assert_eq!(walls(&q), vec![0.7, 0.7]);
     let smooth = q.replacen("[track.bed]\n", "[track.bed]\nend_wall_friction = 0.0\n", 1);
     assert_ne!(smooth, q);
-    assert_eq!(walls(&smooth, "wf-smooth"), vec![0.0, 0.0]);
+    assert_eq!(walls(&smooth), vec![0.0, 0.0]);
     let e = err_of(&q.replacen(
         "[track.bed]\n",
         "[track.bed]\nend_wall_friction = -0.1\n",
         1,
     ));
     assert!(e.contains("track.bed.end_wall_friction"), "{e}");
+}
+
+/// The compiled halves state the step once: `[dem]` and `[fdm]` leave out the keys
+/// `[coupling]` states (the servers refuse them there), and the auto step is the one the
+/// compiled halves give, so the stable-step estimate ran on the model the servers build.
+#[test]
+fn compiled_halves_leave_the_step_to_coupling_and_give_the_auto_step() {
+    let sc = TrackScenario::read(&scen("quick-track.toml")).unwrap();
+    assert!(matches!(sc.track.time.dt, track::scenario::Auto::Auto));
+    let tmp = tempfile::tempdir().unwrap();
+    let b = build(&sc, tmp.path(), false).unwrap();
+    let text = std::fs::read_to_string(&b.coupled).unwrap();
+    let doc: toml::Table = toml::from_str(&text).unwrap();
+    let run = doc["dem"]["run"].as_table().unwrap();
+    for key in [
+        "dt",
+        "duration",
+        "output_dir",
+        "history_every",
+        "snapshot_every",
+    ] {
+        assert!(!run.contains_key(key), "dem.run.{key} is [coupling]'s");
+    }
+    let solver = doc["fdm"]["solver"].as_table().unwrap();
+    assert!(!solver.contains_key("dt") && !solver.contains_key("duration"));
+    let cs = track::coupled::CoupledScenario::from_toml(&text).unwrap();
+    let limits = track::autodt::limits(&cs.dem, &cs.fdm, b.meta.bed_x).unwrap();
+    assert_eq!(
+        b.meta.dem_dt,
+        track::autodt::auto_dt(&limits, sc.track.time.safety)
+    );
 }
