@@ -2,7 +2,9 @@
 //! builder that turns a scenario into a [`DemWorld`], [`StepParams`] and moving loads.
 //!
 //! Every struct has `deny_unknown_fields`; every range error names its key path
-//! (`materials[1].density`), the value and the allowed range.
+//! (`materials[1].density`), the value and the allowed range. The structs serialise back to
+//! TOML that parses to the same value (empty lists and unset options left out): `track build`
+//! writes a coupled file's `[dem]` that way.
 
 use crate::loads::{MovingLoad, Wheel};
 use crate::measure::Circle;
