@@ -1360,7 +1360,7 @@ fn bed_surcharge(
 ) {
     let t = &sc.track;
     // the subgrade starts in equilibrium with the bed resting on it: without this it
-    // settled 2.4 mm under the bed's weight in the coupled run (paper track, run P4) while
+    // settled 2.4 mm under the bed's weight in the coupled run (paper track) while
     // the springs beyond the bed stayed put, and the sleepers next to the end walls hung
     // from the rail (docs/physics.md, "The bed's weight in the geostatic stage")
     let [x0, x1] = geo.bed_x;

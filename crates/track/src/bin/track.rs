@@ -102,7 +102,7 @@ enum Cmd {
         full: bool,
         /// Continue the run in target/verify/track-full (or -quick) from its newest
         /// checkpoint instead of building and starting anew (the full track at 5e-7 s takes
-        /// 2.7-2.9 hours on two cores, run F2: it can be run in pieces).
+        /// 2.5-2.6 hours on two cores: it can be run in pieces).
         #[arg(long)]
         resume: bool,
     },
