@@ -1,5 +1,6 @@
 //! dem-server: the DEM side of a run. Standalone: `run SCENARIO.toml`, `verify --out PATH`,
-//! `bench --bed BED.xyr.gz`. The coupling client mode comes with the coupling issue.
+//! `bench --bed BED.xyr.gz`. Coupled: `connect SCENARIO --server HOST:PORT`, the client of
+//! `fdm-server serve`.
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -146,6 +147,8 @@ fn main() {
                 Some(dem::DemError::NonFinite { .. }) => 4,
                 Some(dem::DemError::Io { .. }) => 3,
                 Some(_) => 2,
+                // a file that cannot be read (a missing bench bed, say) is an I/O error
+                None if e.chain().any(|c| c.is::<std::io::Error>()) => 3,
                 None => 1,
             }
         }

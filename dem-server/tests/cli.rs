@@ -94,3 +94,18 @@ fn bench_bed10k_kinetic_energy_matches_lammps() {
         "KE {ke} J vs LAMMPS 0.02281 J"
     );
 }
+
+/// A bench bed that is not there: exit 3 (I/O), naming the file and how paths are read.
+#[test]
+fn missing_bench_bed_is_an_io_error_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bed = dir.path().join("no-such-bed.xyr.gz");
+    let out = bin()
+        .args(["bench", "--steps", "1", "--bed"])
+        .arg(&bed)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("no-such-bed.xyr.gz"), "{err}");
+}
