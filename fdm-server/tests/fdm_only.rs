@@ -3,9 +3,10 @@
 //! stand-in `tests/standins/pressure_client.py`, written from docs/protocol.md alone) can be
 //! coupled to it without writing a configuration for our DEM.
 
+use coupling::toy::ChildGuard as Guard;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 
 const TOKEN: &str = "fdm-only-test-token";
 const DT: f64 = 2e-5;
@@ -16,24 +17,13 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Kills the child if the test fails before it exits.
-struct Guard(Option<Child>);
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-impl Guard {
-    fn wait(mut self) -> (i32, String) {
-        let out = self.0.take().unwrap().wait_with_output().unwrap();
-        (
-            out.status.code().unwrap_or(-1),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    }
+/// Waits for a guarded child: its exit code and standard error.
+fn finish(mut g: Guard) -> (i32, String) {
+    let out = g.wait_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 /// The shipped FDM-only example, `extra` appended to its `[fdm.solver]` table.
@@ -89,8 +79,8 @@ fn fdm_only_file_runs_against_the_python_pressure_client() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("python3 runs the stand-in client");
-    let (ccode, cerr) = Guard(Some(client)).wait();
-    let (scode, serr) = server.wait();
+    let (ccode, cerr) = finish(Guard(Some(client)));
+    let (scode, serr) = finish(server);
     assert_eq!(ccode, 0, "pressure client: {cerr}");
     assert_eq!(scode, 0, "fdm-server: {serr}");
     // the run went to its end: a row every 10 steps from step 0, the last one under the

@@ -525,29 +525,14 @@ pub trait SideOutputs {
         rows: &[Vec<f64>],
     ) -> Result<(), record::RecordError> {
         let (out, mem, every) = self.history_parts();
-        replay_rows(out, mem, every, dir, Self::BASE, n, time, rows)
+        if let Some(o) = out.as_mut() {
+            o.replay(dir, Self::BASE, n, time, rows)?;
+        }
+        for (i, r) in rows.iter().enumerate() {
+            mem.push((i as u64 * every, r.clone()));
+        }
+        Ok(())
     }
-}
-
-/// `--resume` of either side: the earlier rows into the new history file and into memory.
-#[allow(clippy::too_many_arguments)]
-pub fn replay_rows(
-    out: &mut Option<Outputs>,
-    mem: &mut Vec<Row>,
-    history_every: u64,
-    dir: &Path,
-    base: &str,
-    n: u64,
-    time: &[f64],
-    rows: &[Vec<f64>],
-) -> Result<(), record::RecordError> {
-    if let Some(o) = out.as_mut() {
-        o.replay(dir, base, n, time, rows)?;
-    }
-    for (i, r) in rows.iter().enumerate() {
-        mem.push((i as u64 * history_every, r.clone()));
-    }
-    Ok(())
 }
 
 impl Outputs {

@@ -428,3 +428,42 @@ impl<S: DemSide> DemSide for Counting<'_, S> {
         DemSide::restore(&mut self.inner, tag)
     }
 }
+
+/// A child process (a server or a stand-in peer of a test or a verification case) that is
+/// killed and reaped when the guard drops, so that a case failing half-way never leaves a
+/// process listening behind it.
+pub struct ChildGuard(pub Option<std::process::Child>);
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl ChildGuard {
+    /// Waits for the child to end and takes its output (piped streams read whole).
+    pub fn wait_output(&mut self) -> std::io::Result<std::process::Output> {
+        match self.0.take() {
+            Some(c) => c.wait_with_output(),
+            None => Err(std::io::Error::other("the child was already waited for")),
+        }
+    }
+
+    /// Waits for the child to end; an error with its standard error when it failed.
+    pub fn wait_ok(&mut self, what: &str) -> Result<(), String> {
+        let out = self
+            .wait_output()
+            .map_err(|e| format!("waiting for {what}: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ))
+        }
+    }
+}

@@ -7,11 +7,11 @@
 mod common;
 use common::*;
 use coupling::mapping::uniform_pressure_forces;
-use coupling::toy::{Counting, WinklerBed};
+use coupling::toy::{ChildGuard as Guard, Counting, WinklerBed};
 use coupling::*;
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
@@ -31,28 +31,6 @@ fn have_python() -> bool {
         println!("SKIPPED: python3 not found; the Python stand-in cases did not run");
     }
     ok
-}
-
-/// Kills the child (by its own handle) if a test fails before it exits.
-struct Guard(Option<Child>);
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-impl Guard {
-    fn wait_ok(&mut self) {
-        let c = self.0.take().unwrap();
-        let out = c.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
-            "stand-in failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -172,7 +150,7 @@ fn python_winkler_settlement() {
     let addr = format!("127.0.0.1:{port}").parse().unwrap();
     let s = connect_and_run_dem(addr, &opts(), &mut block, &cd)
         .expect("coupled run with the Python server");
-    guard.wait_ok();
+    guard.wait_ok("stand-in").unwrap();
     assert_eq!(s.end_step, steps);
     assert_eq!(s.peer.solver_name, "python winkler stand-in");
     let py = read_result(&out);
@@ -219,7 +197,7 @@ fn python_winkler_period() {
     let (_, cd) = cfgs(dt);
     let addr = format!("127.0.0.1:{port}").parse().unwrap();
     connect_and_run_dem(addr, &opts(), &mut block, &cd).expect("coupled run");
-    guard.wait_ok();
+    guard.wait_ok("stand-in").unwrap();
     let t = period_of(&block.trace, dt);
     let t0 = period_closed_form();
     println!("python_winkler_period: {t} s / {t0} s = {}", t / t0);
@@ -263,7 +241,7 @@ fn python_pressure_client() {
     };
     let s =
         serve_fdm_tcp(&server, &mut bed, &cf, &sched).expect("coupled run with the Python client");
-    guard.wait_ok();
+    guard.wait_ok("stand-in").unwrap();
     assert_eq!(s.checkpoints.len(), 1);
 
     // standalone: the same traction inside the Rust bed, no coupling

@@ -4,6 +4,7 @@
 
 use crate::coupled::CoupledScenario;
 use coupling::run::{Row, SideOutputs};
+use coupling::toy::ChildGuard as Guard;
 use coupling::{
     connect_and_run_dem, mapping::uniform_pressure_forces, run_in_process, serve_fdm_tcp, FdmSide,
     Schedule, SideConfig, TcpOptions, TcpServer,
@@ -13,7 +14,7 @@ use fdm_server::adapter::FdmCoupled;
 use record::Case;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
 type R<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
@@ -291,29 +292,6 @@ fn standins(root: &Path) -> PathBuf {
     root.join("tests/standins")
 }
 
-/// Kills the child if a case fails before it exits.
-struct Guard(Option<Child>);
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-impl Guard {
-    fn wait_ok(&mut self) -> R<()> {
-        let c = self.0.take().ok_or("no child")?;
-        let out = c.wait_with_output()?;
-        if !out.status.success() {
-            return Err(
-                format!("stand-in failed: {}", String::from_utf8_lossy(&out.stderr)).into(),
-            );
-        }
-        Ok(())
-    }
-}
-
 /// Whether python3 runs here.
 pub fn have_python() -> bool {
     Command::new("python3")
@@ -396,7 +374,7 @@ fn winkler_run(
     let (mut guard, addr) = winkler(root, dt, steps, damping, &out)?;
     let cd = SideConfig::new("dem verify", dt, 1.3, TOKEN);
     connect_and_run_dem(addr, &opts(), &mut d, &cd)?;
-    guard.wait_ok()?;
+    guard.wait_ok("stand-in")?;
     let x = winkler_coords(&out)?;
     let _ = std::fs::remove_file(&out);
     Ok((d, x, m))
@@ -479,7 +457,7 @@ pub fn python_pressure_client(root: &Path) -> R<Case> {
     let mut f = sc.fdm_side(None, &mut |_| {})?;
     let cf = SideConfig::new("fdm verify", dt, 1.3, TOKEN);
     serve_fdm_tcp(&server, &mut f, &cf, &sc.schedule())?;
-    guard.wait_ok()?;
+    guard.wait_ok("stand-in")?;
     // standalone: the same traction inside the FDM, no coupling
     let mut alone = sc.fdm_side(None, &mut |_| {})?;
     let segs = alone.interface().segments;

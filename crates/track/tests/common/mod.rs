@@ -7,7 +7,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 
 pub const TOKEN: &str = "cli-test-token";
 
@@ -31,15 +31,7 @@ pub fn fdm_server_bin() -> std::path::PathBuf {
 }
 
 /// Kills the child if a test fails before it exits.
-pub struct Guard(pub Option<Child>);
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
+pub use coupling::toy::ChildGuard as Guard;
 
 /// Spawns `fdm-server serve` and returns it with the address it listens on.
 pub fn serve(scenario: &Path, out: &Path, timeout: f64) -> (Guard, std::net::SocketAddr) {
