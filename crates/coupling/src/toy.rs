@@ -467,3 +467,23 @@ impl ChildGuard {
         }
     }
 }
+
+/// Mean period of a trace sampled every `dt` from its downward crossings of the mid level
+/// (linearly interpolated); None with fewer than two crossings. The toy block's oscillation
+/// period is what the coupling cases compare with the closed form.
+pub fn period_of(trace: &[f64], dt: f64) -> Option<f64> {
+    let hi = trace.iter().cloned().fold(f64::MIN, f64::max);
+    let lo = trace.iter().cloned().fold(f64::MAX, f64::min);
+    let mid = 0.5 * (hi + lo);
+    let mut t = Vec::new();
+    for i in 1..trace.len() {
+        if trace[i - 1] > mid && trace[i] <= mid {
+            let f = (trace[i - 1] - mid) / (trace[i - 1] - trace[i]);
+            t.push((i as f64 - 1.0 + f) * dt);
+        }
+    }
+    if t.len() < 2 {
+        return None;
+    }
+    Some((t[t.len() - 1] - t[0]) / (t.len() - 1) as f64)
+}

@@ -397,24 +397,6 @@ pub fn python_winkler_settlement(root: &Path) -> R<Case> {
     ))
 }
 
-/// Mean period of a trace from its downward crossings of the mid level.
-fn period_of(trace: &[f64], dt: f64) -> R<f64> {
-    let hi = trace.iter().cloned().fold(f64::MIN, f64::max);
-    let lo = trace.iter().cloned().fold(f64::MAX, f64::min);
-    let mid = 0.5 * (hi + lo);
-    let mut t = Vec::new();
-    for i in 1..trace.len() {
-        if trace[i - 1] > mid && trace[i] <= mid {
-            let f = (trace[i - 1] - mid) / (trace[i - 1] - trace[i]);
-            t.push((i as f64 - 1.0 + f) * dt);
-        }
-    }
-    if t.len() < 2 {
-        return Err("fewer than two crossings".into());
-    }
-    Ok((t[t.len() - 1] - t[0]) / (t.len() - 1) as f64)
-}
-
 /// `python_winkler_period`: the block released from rest at the unloaded bed (above its
 /// equilibrium), undamped; period / (2 pi sqrt(m / (n k_eff))), k_eff = k t in series with
 /// the interface kn.
@@ -423,7 +405,7 @@ pub fn python_winkler_period(root: &Path) -> R<Case> {
     let (d, _, m) = winkler_run(root, dt, 25_000, 0.0, 0.0, "period")?;
     let col = 1; // sleeper_uy
     let trace: Vec<f64> = d.rows.iter().map(|r| r.1[col]).collect();
-    let t = period_of(&trace, dt)?;
+    let t = coupling::toy::period_of(&trace, dt).ok_or("fewer than two crossings")?;
     let k_eff = 1.0 / (1.0 / (WINKLER_K * 1.3) + 1.0 / 1e8);
     let t0 = 2.0 * std::f64::consts::PI * (m / (11.0 * k_eff)).sqrt();
     Ok(Case::relative(

@@ -78,20 +78,10 @@ pub fn period_closed_form() -> f64 {
     2.0 * std::f64::consts::PI * (BLOCK_MASS / (N_FEET as f64 * k_eff)).sqrt()
 }
 
-/// Mean period of a trace from its downward crossings of the mid level, linearly interpolated.
+/// Mean period of a trace ([`coupling::toy::period_of`]); fails the test with fewer than two
+/// crossings.
 pub fn period_of(trace: &[f64], dt: f64) -> f64 {
-    let hi = trace.iter().cloned().fold(f64::MIN, f64::max);
-    let lo = trace.iter().cloned().fold(f64::MAX, f64::min);
-    let mid = 0.5 * (hi + lo);
-    let mut t = Vec::new();
-    for i in 1..trace.len() {
-        if trace[i - 1] > mid && trace[i] <= mid {
-            let f = (trace[i - 1] - mid) / (trace[i - 1] - trace[i]);
-            t.push((i as f64 - 1.0 + f) * dt);
-        }
-    }
-    assert!(t.len() >= 2, "fewer than two crossings");
-    (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64
+    coupling::toy::period_of(trace, dt).expect("fewer than two crossings")
 }
 
 /// Mean settlement (m, downward positive) of the loaded bed points 1..=N_FEET.
