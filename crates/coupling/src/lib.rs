@@ -18,7 +18,9 @@
 //!   both sides share, stated once), the split of a coupled scenario file into it and the
 //!   solver halves, checkpoint files, restarts and the outputs both adapters write; the
 //!   adapters themselves live beside their solvers (`fdm-server`, `dem-server`);
-//! * [`toy`]: a Winkler bed and a rigid block, for tests and benchmarks.
+//! * [`toy`]: a Winkler bed and a rigid block, and what the tests and the coupling cases
+//!   share around them (a step-counting side, a guard that kills a child process, the period
+//!   of a trace), for tests and benchmarks.
 //!
 //! Wiring a server binary is a few lines:
 //!
